@@ -31,6 +31,16 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   and with the CSV formatted in-process, best of ``--repeats``; and the command line
   itself (interpreter start and imports included). ``--whole-run-only`` prints just that.
 
+* where a step goes (``--floor-only`` prints just that): the default run with the real
+  FMUs and with their no-op twins (:func:`noop_twin`: the same FMUs, modelDescriptions
+  and SSD, but slaves whose FMI calls return at once), each in a fresh process. The
+  twins' time inside their FMI calls is the cost of the calls themselves (ctypes,
+  pythonfmu's C wrapper, its Python entry); the real FMUs' time inside the calls minus
+  that is the FMUs' computation; the rest of the run is the orchestrator's own work.
+  Then the plain-float ``robotics`` kernels one step needs (:func:`kernel_floor`), and
+  the best real-time factor that FMI calls + orchestrator + kernels leave, against the
+  10x target.
+
 It prints figures; it does not pass or fail.
 """
 
@@ -39,12 +49,15 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import pstats
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from pathlib import Path
+from xml.etree import ElementTree
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -139,8 +152,9 @@ def _category(filename: str, function: str) -> str:
     return "other"
 
 
-def per_fmu_times(ssp: Path, name: str, stop: float) -> str:
-    """Wall time inside each component's FMI calls (set, step, get), without a profiler.
+def per_fmu_data(ssp: Path, name: str, stop: float) -> dict:
+    """Wall time inside each component's FMI calls (set, step, get) and their number,
+    without a profiler; also the set-up time (load, validate, instantiate) and the run's.
 
     The FMUs share their Python modules through ``sys.modules`` (DESIGN.md, traps), so a
     profile cannot tell which FMU ran a function; timing each component's calls can.
@@ -151,13 +165,15 @@ def per_fmu_times(ssp: Path, name: str, stop: float) -> str:
     from orchestrator.loader import load
     from orchestrator.run import simulate_system
 
+    t_setup = time.perf_counter()
     config = load(ssp, experiment(name).ssd)
-    spent: dict[str, float] = {}
+    spent: dict[str, list] = {}
     try:
         models = {n: read_model_info(c.fmu) for n, c in config.components.items()}
         slaves = instantiate(config, models)
+        t_setup = time.perf_counter() - t_setup
         for comp, slave in slaves.items():
-            spent[comp] = 0.0
+            spent[comp] = [0.0, {}]
             for method in ("setter", "getter", "stepper"):
                 setattr(slave, method, _timing(getattr(slave, method), comp, spent))
         t0 = time.perf_counter()
@@ -166,29 +182,46 @@ def per_fmu_times(ssp: Path, name: str, stop: float) -> str:
         wall = time.perf_counter() - t0
     finally:
         config.close()
-    n = round(stop / STEP_SIZE)
-    inside = sum(spent.values())
+    return {"name": name, "stop": stop, "steps": round(stop / STEP_SIZE), "wall": wall,
+            "setup": t_setup, "inside": {c: v[0] for c, v in spent.items()},
+            "calls": {c: v[1] for c, v in spent.items()},
+            "models": {c: m.model_name for c, m in models.items()}}
+
+
+def per_fmu_times(ssp: Path, name: str, stop: float) -> str:
+    """:func:`per_fmu_data` as text."""
+    data = per_fmu_data(ssp, name, stop)
+    n, wall = data["steps"], data["wall"]
+    inside = sum(data["inside"].values())
     lines = [f"time inside each component's FMI calls, {name}, {stop:g} s at "
              f"{STEP_SIZE * 1e3:g} ms (no profiler): {wall:.2f} s wall of initialize+step, "
              f"{inside:.2f} s inside FMI calls, {wall - inside:.2f} s in the master and "
              "recording"]
-    for comp, t in sorted(spent.items(), key=lambda kv: -kv[1]):
-        lines.append(f"    {comp:12s} {models[comp].model_name:12s} {t:7.2f} s "
+    for comp, t in sorted(data["inside"].items(), key=lambda kv: -kv[1]):
+        lines.append(f"    {comp:12s} {data['models'][comp]:12s} {t:7.2f} s "
                      f"{1e3 * t / max(n, 1):7.3f} ms/step")
     return "\n".join(lines)
 
 
-def _timing(factory, comp: str, spent: dict[str, float]):
-    """Wrap a slave's call factory so that every call it returns adds its time to ``spent``."""
+def _timing(factory, comp: str, spent: dict[str, list]):
+    """Wrap a slave's call factory so that every call it returns adds its time to
+    ``spent[comp][0]`` and counts itself in ``spent[comp][1]`` (by the call's name)."""
     clock = time.perf_counter
 
     def make(*args):
         call = factory(*args)
 
+        counts = spent[comp][1]
+        kind = {"setter": f"fmi2Set{args[0] if args else ''}",
+                "getter": f"fmi2Get{args[0] if args else ''}"}.get(factory.__name__,
+                                                                    "fmi2DoStep")
+        counts.setdefault(kind, 0)
+
         def timed_call(*call_args):
             t0 = clock()
             status = call(*call_args)
-            spent[comp] += clock() - t0
+            spent[comp][0] += clock() - t0
+            counts[kind] += 1
             return status
 
         return timed_call
@@ -291,6 +324,187 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
     return "\n".join(lines)
 
 
+#: The slave of a no-op twin: every FMI call returns at once (outputs 0, inputs dropped).
+NOOP_SLAVE = textwrap.dedent('''
+    """No-op twin of {model} (bench/bench_experiments.py): the FMI calls do nothing."""
+    from pythonfmu import Fmi2Slave
+
+
+    class {model}(Fmi2Slave):
+        def do_step(self, current_time, step_size):
+            return True
+
+        def get_real(self, vrs):
+            return [0.0] * len(vrs)
+
+        def set_real(self, vrs, values):
+            pass
+
+        def get_integer(self, vrs):
+            return [0] * len(vrs)
+
+        def set_integer(self, vrs, values):
+            pass
+
+        def get_boolean(self, vrs):
+            return [False] * len(vrs)
+
+        def set_boolean(self, vrs, values):
+            pass
+
+        def get_string(self, vrs):
+            return [""] * len(vrs)
+
+        def set_string(self, vrs, values):
+            pass
+''')
+
+
+def noop_twin(ssp: Path, out: Path) -> Path:
+    """A copy of the package ``ssp`` in which every FMU's slave does nothing.
+
+    Each FMU keeps its modelDescription.xml, its binaries and its resources; only the
+    slave module named by ``resources/slavemodule.txt`` is replaced by
+    :data:`NOOP_SLAVE` with the same class name. The master therefore loads, validates,
+    initializes and calls the twins exactly as the real FMUs, and a run of the twins
+    costs the master's work plus the FMI transport (ctypes, pythonfmu's C wrapper and
+    its Python entry) of every call, without any FMU computation.
+    """
+    import zipfile
+
+    def twin(fmu: bytes) -> bytes:
+        src, dst = io.BytesIO(fmu), io.BytesIO()
+        with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+            module = zin.read("resources/slavemodule.txt").decode().strip()
+            model = ElementTree.fromstring(zin.read("modelDescription.xml")).get("modelName")
+            for info in zin.infolist():
+                data = zin.read(info)
+                if info.filename == f"resources/{module}.py":
+                    data = NOOP_SLAVE.format(model=model).encode()
+                zout.writestr(info, data)
+        return dst.getvalue()
+
+    target = out / ssp.name
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(target, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            zout.writestr(info, twin(data) if info.filename.endswith(".fmu") else data)
+    return target
+
+
+def _per_fmu_subprocess(ssp: Path, stop: float) -> dict:
+    """:func:`per_fmu_data` of :data:`PROFILED` in a fresh interpreter (the twins' slave
+    modules have the real ones' names, so both cannot share a process)."""
+    out = subprocess.run([sys.executable, __file__, "--ssp", str(ssp), "--stop-time",
+                          repr(stop), "--per-fmu-json"], cwd=REPO, check=True,
+                         capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def kernel_floor(repeats: int = 5) -> list[tuple[str, float]]:
+    """Microseconds of the plain-float ``robotics`` functions one step of the admittance
+    experiment cannot do without, per FMU, on the trajectory's first sample (no FMU
+    plumbing, no FMI): the best of ``repeats`` rounds of 2000 calls each."""
+    import timeit
+
+    from robotics import forcectl, irb6, irb2000, wrench
+    from robotics.frames import quat_from_rows, rows_from_quat
+    from robotics.trajectory import load_table
+
+    _, q6s, q_noms, qd_noms = load_table()
+    q6, q_nom, qd_nom = q6s[0].tolist(), q_noms[0].tolist(), qd_noms[0].tolist()
+    q = [v + 1e-4 for v in q_nom]
+    tcp = irb2000.fk_rows(q)
+    end = list(tcp)
+    end[3] += 1e-3
+    quat = quat_from_rows(tcp[0:3] + tcp[4:7] + tcp[8:11])
+    sensor_tcp = forcectl._T_SENSOR_TCP_ROWS  # the rows BeamContact uses too
+    gains = forcectl.AdmittanceGains.create()
+    f_sensor = [1.0, -2.0, 30.0, 0.5, -0.2, 0.1]
+    mass, cog = wrench.EE_MASS, wrench.EE_COG.tolist()
+    offsets = wrench.SENSOR_OFFSETS.tolist()
+    zero = [0.0] * 6
+
+    def plant6():
+        r = irb6.fk_rows(q6)
+        quat_from_rows(r[0:3] + r[4:7] + r[8:11])
+
+    def plant2000():
+        r = irb2000.fk_rows(q)
+        quat_from_rows(r[0:3] + r[4:7] + r[8:11])
+
+    def contact():
+        rows_from_quat(quat)
+        rows_from_quat(quat)
+        d = wrench.contact_displacement_floats(end, tcp)
+        wrench.to_sensor_frame_floats([4000.0 * x for x in d], sensor_tcp)
+        wrench.gravity_wrench_sensor_floats(tcp[8:11], mass, cog)
+
+    def controller():
+        f = forcectl.estimate_contact_wrench_floats(f_sensor, q, mass, cog, offsets)
+        u = forcectl.law_input_floats(gains, f, zero)
+        x_mod, rate = forcectl.law_output_rate_floats(gains, u, [1e-3] * 6)
+        forcectl.law_state_step_floats(gains, u, [1e-3] * 6, STEP_SIZE)
+        forcectl.joint_references_floats(q_nom, qd_nom, q, x_mod, rate,
+                                         nominal_rows=irb2000.fk_rows(q_nom))
+
+    rows = []
+    for label, fn in (("controller (Admittance)", controller), ("contact (BeamContact)", contact),
+                      ("irb2000 (IRB2000)", plant2000), ("irb6 (IRB6)", plant6)):
+        rows.append((label, min(timeit.repeat(fn, number=2000, repeat=repeats)) / 2000 * 1e6))
+    return rows
+
+
+def floor_split(ssp: Path, stop: float, repeats: int) -> str:
+    """Where a step of :data:`PROFILED` goes: the FMI calls, the orchestrator's own work and
+    the FMUs' computation, from the real package and its no-op twin (:func:`noop_twin`),
+    each run in a fresh interpreter, best of ``repeats``; and the bound this puts on the
+    real-time factor."""
+    with tempfile.TemporaryDirectory(prefix="bench_twin_") as tmp:
+        twin = noop_twin(ssp, Path(tmp))
+        real = min((_per_fmu_subprocess(ssp, stop) for _ in range(repeats)),
+                   key=lambda d: d["wall"])
+        idle = min((_per_fmu_subprocess(twin, stop) for _ in range(repeats)),
+                   key=lambda d: d["wall"])
+    n = real["steps"]
+    us = 1e6 / n
+    calls: dict[str, int] = {}
+    for per_comp in real["calls"].values():
+        for kind, count in per_comp.items():
+            calls[kind] = calls.get(kind, 0) + count
+    per_step = ", ".join(f"{round(c / n)} {k}" for k, c in sorted(calls.items()))
+    fmi = sum(idle["inside"].values()) * us
+    inside = sum(real["inside"].values()) * us
+    own = (real["wall"] - sum(real["inside"].values())) * us
+    idle_own = (idle["wall"] - sum(idle["inside"].values())) * us
+    budget = (stop / 10.0 - real["setup"]) * us
+    lines = [f"where a step of {PROFILED} goes ({n} steps at {STEP_SIZE * 1e3:g} ms; real FMUs "
+             f"and their no-op twins, each run in a fresh process, best of {repeats}):",
+             f"  FMI calls per step: {per_step}",
+             f"  {'':44s} {'us/step':>8s}",
+             f"  {'FMI calls (the twins inside their calls)':44s} {fmi:8.1f}",
+             f"  {'FMUs computation (real minus twins inside)':44s} {inside - fmi:8.1f}",
+             f"  {'orchestrator own work (real run)':44s} {own:8.1f}"
+             f"   (twins' run {idle_own:.1f})",
+             f"  {'whole step, real FMUs':44s} {real['wall'] * us:8.1f}"
+             f"   (set-up {real['setup']:.2f} s)"]
+    for comp, t in sorted(real["inside"].items(), key=lambda kv: -kv[1]):
+        lines.append(f"    {comp:12s} {real['models'][comp]:12s} inside {t * us:6.1f}, "
+                     f"twin {idle['inside'][comp] * us:5.1f}, computation "
+                     f"{(t - idle['inside'][comp]) * us:6.1f} us/step")
+    kernels = kernel_floor()
+    k_total = sum(t for _, t in kernels)
+    lines.append("  plain-float robotics kernels of one step, without FMU plumbing "
+                 f"(first trajectory sample): {k_total:.1f} us")
+    lines += [f"    {label:26s} {t:6.1f} us" for label, t in kernels]
+    floor = fmi + idle_own + k_total
+    lines += [f"  10x real time allows {budget:.0f} us/step after the set-up; FMI calls + "
+              f"orchestrator + kernels alone take {floor:.0f} us/step "
+              f"(at best {stop / (real['setup'] + floor * n * 1e-6):.1f}x real time with "
+              "Python kernels behind pythonfmu)"]
+    return "\n".join(lines)
+
+
 def _ratio(t: float, result, t_orch: float, ok: bool) -> str:
     return f"{t / t_orch:9.2f}" if ok and not isinstance(result, Exception) else f"{'-':>9s}"
 
@@ -306,6 +520,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="only the cProfile split of one admittance run")
     ap.add_argument("--whole-run-only", action="store_true",
                     help="only the whole default run with and without the CSV")
+    ap.add_argument("--floor-only", action="store_true",
+                    help="only where a step goes (real FMUs against no-op twins)")
+    ap.add_argument("--per-fmu-json", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--repeats", type=int, default=3,
                     help="repetitions of each whole-run figure (best kept)")
     args = ap.parse_args(argv)
@@ -321,6 +538,12 @@ def main(argv: list[str] | None = None) -> int:
             ssp = build_package(Path(tmp.name))
     unpacked = ssp.parent / "cooperative"
     stop = args.stop_time
+    if args.per_fmu_json:
+        print(json.dumps(per_fmu_data(ssp, PROFILED, stop)))
+        return 0
+    if args.floor_only:
+        print(floor_split(ssp, stop, args.repeats))
+        return 0
     if args.whole_run_only:
         print(whole_run(ssp, stop, args.repeats))
         if tmp is not None:
@@ -375,6 +598,8 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(profile_split(ssp, stop))
         print(per_fmu_times(ssp, PROFILED, stop))
+        print()
+        print(floor_split(ssp, stop, args.repeats))
     if tmp is not None:
         tmp.cleanup()
     return 0
