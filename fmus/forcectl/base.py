@@ -35,7 +35,8 @@ from robotics.forcectl import (
     law_output_rate_floats,
     law_state_step_floats,
 )
-from robotics.wrench import EE_COG, EE_MASS, SENSOR_OFFSETS
+from robotics.trajectory import load_table
+from robotics.wrench import EE_COG, EE_MASS, SENSOR_OFFSETS, gravity_wrench_sensor_floats
 
 __all__ = ["ForceControllerBase", "WRENCH_UNITS", "DEFAULT_EXPERIMENT"]
 
@@ -47,6 +48,24 @@ POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 DEFAULT_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=0.001)
 
 _CHAIN_INPUTS = ("F_sensor", "q", "q_nom", "qd_nom", "F_ref")
+
+
+def _input_starts() -> tuple[list[float], list[float], list[float]]:
+    """Start values of ``q`` (= ``q_nom``), ``qd_nom`` and ``F_sensor``: at rest at the first
+    sample of the bundled default trajectory (where the default Trajectory and IRB2000
+    FMUs start), with the JR3 reading of that pose without contact for the default
+    gravity parameters (offsets + end-effector gravity, thesis 5.3). A controller run on
+    its own with these inputs holds ``F_est = 0`` and ``q_ref = q_nom``; all-zero inputs
+    would put the IRB 2000 at its wrist singularity (q5 = 0)."""
+    _, _, q_nom, qd_nom = load_table()
+    q0 = q_nom[0].tolist()
+    gravity = gravity_wrench_sensor_floats(irb2000.fk_rows(q0, "S")[8:11], EE_MASS,
+                                           EE_COG.tolist())
+    return q0, qd_nom[0].tolist(), [o + g for o, g in zip(SENSOR_OFFSETS.tolist(), gravity,
+                                                          strict=True)]
+
+
+Q_START, QD_START, F_SENSOR_START = _input_starts()
 
 
 class ForceControllerBase(CoopSlave):
@@ -97,12 +116,16 @@ class ForceControllerBase(CoopSlave):
 
     def declare_signals(self) -> None:
         """Inputs, outputs and internal state, the same for the three controllers."""
-        self.add_input("F_sensor", 0.0, None, "JR3 reading in the sensor frame, N and N.m",
+        # Start values: see _input_starts (a consistent pose at rest, no contact).
+        self.add_input("F_sensor", F_SENSOR_START, None, "JR3 reading in the sensor frame, "
+                       "N and N.m (start: the reading at the start pose without contact)",
                        size=N_DOF)
         self.set_units("F_sensor", WRENCH_UNITS)
-        self.add_input("q", 0.0, "rad", "Measured IRB 2000 joint angles", size=N_DOF)
-        self.add_input("q_nom", 0.0, "rad", "Nominal joint position references", size=N_DOF)
-        self.add_input("qd_nom", 0.0, "rad/s", "Nominal joint velocity references",
+        self.add_input("q", Q_START, "rad", "Measured IRB 2000 joint angles (start: the "
+                       "first sample of the default trajectory)", size=N_DOF)
+        self.add_input("q_nom", Q_START, "rad", "Nominal joint position references (start: "
+                       "the first sample of the default trajectory)", size=N_DOF)
+        self.add_input("qd_nom", QD_START, "rad/s", "Nominal joint velocity references",
                        size=N_DOF)
         self.add_input("F_ref", 0.0, None, "Reference of the contact wrench F_est, N and N.m",
                        size=N_DOF)

@@ -256,3 +256,27 @@ def test_libcosimpy_steps_like_fmpy(fmu_path, unzipped, model, traj_table):
     assert execution.step(10)
     got = observer.last_real_values(index, vrs)
     assert np.allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", [*OWN_MODELS, "DirectForce", "Impedance", "Admittance"])
+def test_default_experiment_runs_on_its_own(unzipped, model):
+    """What an FMI tool does first with an FMU: simulate its DefaultExperiment with the
+    start values of the modelDescription and nothing connected. Every FMU runs it to the
+    end; a controller then sits at the start pose without contact: ``F_est = 0`` and
+    ``q_ref = q_nom`` (the starts of its inputs are a consistent pose, not the wrist
+    singularity q = 0)."""
+    folder = str(unzipped(model))
+    md = read_model_description(folder)
+    experiment = md.defaultExperiment
+    result = simulate_fmu(folder, output_interval=float(experiment.stepSize))
+    assert result["time"][-1] == pytest.approx(float(experiment.stopTime))
+    for name in result.dtype.names:
+        assert np.all(np.isfinite(result[name])), name
+    if model in ("DirectForce", "Impedance", "Admittance"):
+        start = {v.name: float(v.start) for v in md.modelVariables if v.start is not None
+                 and v.type == "Real"}
+        for k in range(1, 7):
+            assert np.max(np.abs(result[f"F_est[{k}]"])) < 1e-9, k
+            assert np.max(np.abs(result[f"q_ref[{k}]"] - start[f"q_nom[{k}]"])) < 1e-12, k
+            assert start[f"q[{k}]"] == start[f"q_nom[{k}]"]
+        assert abs(start["q[5]"]) > 0.1  # away from the wrist singularity
