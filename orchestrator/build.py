@@ -29,7 +29,6 @@ import hashlib
 import itertools
 import shutil
 import tempfile
-import zipfile
 from collections import deque
 from collections.abc import Callable, Sequence
 from ctypes import CFUNCTYPE, PYFUNCTYPE, byref, c_double, c_int, c_size_t, c_uint, c_void_p
@@ -49,7 +48,8 @@ from fmpy.fmi2 import (
 )
 
 from orchestrator.config import SystemConfig
-from orchestrator.errors import PackageError, SimulationError, SystemStructureError
+from orchestrator.errors import SimulationError, SystemStructureError
+from orchestrator.package import Limits, extract_archive
 
 #: FMI 2.0 status codes (fmi2Functions.h).
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
@@ -57,6 +57,9 @@ FMI2_FATAL = 4
 
 #: Largest total uncompressed size of one FMU archive (zip-bomb guard), bytes.
 MAX_FMU_UNPACKED_BYTES = 2 * 1024**3
+#: Zip-bomb limits of an FMU's extraction: those of a package, at most
+#: :data:`MAX_FMU_UNPACKED_BYTES` unpacked.
+FMU_LIMITS = Limits(max_total_size=MAX_FMU_UNPACKED_BYTES)
 
 #: Log messages kept per instance (the oldest are dropped).
 MAX_LOG_MESSAGES = 1000
@@ -208,30 +211,14 @@ def extract_fmu(fmu: str | Path, directory: str | Path) -> Path:
     Raises
     ------
     PackageError
-        Not a zip, an entry escaping the folder (absolute, ``..``, drive letter), a
-        symbolic link, or more than :data:`MAX_FMU_UNPACKED_BYTES` unpacked.
+        Not a readable zip, an entry escaping the folder (absolute, ``..``, drive
+        letter), a symbolic link, an entry that cannot be written, or over the limits of
+        :data:`FMU_LIMITS` (the zip-bomb checks of the package's own extraction).
     """
     fmu = Path(fmu)
     if fmu.is_dir():
         return fmu
-    try:
-        with zipfile.ZipFile(fmu) as zf:
-            total = 0
-            for info in zf.infolist():
-                name = info.filename
-                parts = Path(name.replace("\\", "/")).parts
-                if name.startswith(("/", "\\")) or ":" in name or ".." in parts:
-                    raise PackageError(f"{fmu}: entry {name!r} would be written outside "
-                                       "the extraction folder")
-                if (info.external_attr >> 16) & 0o170000 == 0o120000:
-                    raise PackageError(f"{fmu}: entry {name!r} is a symbolic link")
-                total += info.file_size
-            if total > MAX_FMU_UNPACKED_BYTES:
-                raise PackageError(f"{fmu}: {total} bytes unpacked exceed the limit of "
-                                   f"{MAX_FMU_UNPACKED_BYTES} bytes")
-            zf.extractall(directory)
-    except zipfile.BadZipFile as exc:
-        raise PackageError(f"{fmu}: not an FMU (zip) file: {exc}") from exc
+    extract_archive(fmu, Path(directory), FMU_LIMITS)
     return Path(directory)
 
 

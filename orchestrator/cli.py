@@ -8,11 +8,14 @@ experiment or the simulation (one message on stderr, no traceback); 2 bad usage
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 
-from orchestrator.errors import SspError
+from orchestrator.errors import Interrupted, SspError
 
 EXPERIMENT_RULE = """\
 experiment rule: start time = --start-time, else the SSD DefaultExperiment startTime,
@@ -120,15 +123,44 @@ def _run(args: argparse.Namespace) -> int:
             bar.refresh()
     started = time.perf_counter()
     try:
-        run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
-            start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
-            output=args.output, record=args.record, in_memory=False, progress=progress)
+        with _stop_on_signals():
+            run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
+                start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
+                output=args.output, record=args.record, in_memory=False, progress=progress)
     finally:
         if bar is not None:
             bar.close()
     if not args.quiet:
         print(f"wrote {args.output} ({args.algorithm}, {time.perf_counter() - started:.2f} s)")
     return 0
+
+
+@contextlib.contextmanager
+def _stop_on_signals():
+    """SIGINT and SIGTERM end a run cleanly: the first asks the master to stop
+    (:func:`orchestrator.master.request_stop`: the rows so far are written, every FMU is
+    freed, the exit status is 130 or 143), a second SIGINT interrupts at once."""
+    from orchestrator.master import clear_stop_request, request_stop
+
+    def handler(signum, frame):
+        name = signal.Signals(signum).name
+        if signum == signal.SIGINT and "SIGINT" in _requested:
+            raise KeyboardInterrupt
+        _requested.append(name)
+        request_stop(name)
+
+    _requested: list[str] = []
+    clear_stop_request()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        clear_stop_request()
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -176,6 +208,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"run": _run, "validate": _validate, "info": _info}
     try:
         return handlers[args.command](args)
+    except Interrupted as exc:
+        print(f"orchestrator {args.command}: interrupted: {exc}", file=sys.stderr)
+        return 128 + int(getattr(signal, exc.reason, signal.SIGINT))
     except SspError as exc:
         print(f"orchestrator {args.command}: error: {exc}", file=sys.stderr)
         return 1

@@ -43,3 +43,12 @@ class SimulationError(SspError):
         if self.log:
             text += "\nFMU log:\n" + "\n".join(f"  {m}" for m in self.log[-20:])
         super().__init__(text)
+
+
+class Interrupted(SimulationError):
+    """The run was stopped on request (:func:`orchestrator.master.request_stop`, which the
+    command line calls on SIGINT and SIGTERM); ``reason`` names the signal."""
+
+    def __init__(self, message: str, reason: str):
+        super().__init__(message)
+        self.reason = reason

@@ -60,7 +60,7 @@ import numpy as np
 
 from orchestrator.build import BUFFER_DTYPES, FMI2_FATAL, ModelInfo, status_name
 from orchestrator.config import SystemConfig, VariableRef
-from orchestrator.errors import SimulationError, SystemStructureError
+from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
@@ -176,6 +176,46 @@ def _chain(calls: list[Callable]) -> Callable | None:
         return max(call() or 0 for call in calls)
 
     return all_of
+
+
+#: A request to end the run at the next chunk of steps (see :func:`request_stop`).
+_STOP_REQUEST: list[str] = []
+
+
+def request_stop(reason: str) -> None:
+    """Ask every running master to stop at its next chunk of steps (at most
+    :data:`MAX_CHUNK` steps later), from a signal handler for example.
+
+    The master then raises :class:`Interrupted` from its own code, not from inside an FMU
+    call, so the rows so far are written and every FMU is freed as after a failure. (A
+    ``KeyboardInterrupt`` raised by Python's default handler would land inside a Python
+    FMU's code and end that FMU with ``fmi2Fatal``.)
+    """
+    _STOP_REQUEST.append(reason)
+
+
+def clear_stop_request() -> None:
+    """Forget a stop request (before a new run)."""
+    _STOP_REQUEST.clear()
+
+
+#: The most steps between two progress reports and stop-request checks.
+MAX_CHUNK = 1000
+
+
+def _sequence(calls: list[Callable]) -> Callable | None:
+    """One callable running ``calls`` in order, their results ignored (None when there is
+    none): the gathers, whose ``np.take`` returns its output array, not a status."""
+    if not calls:
+        return None
+    if len(calls) == 1:
+        return calls[0]
+
+    def each() -> None:
+        for call in calls:
+            call()
+
+    return each
 
 
 @dataclass
@@ -360,7 +400,7 @@ class Master:
                 slots = [e[1] for e in entries]
                 buffer = self.values[kind][slots[0]:slots[-1] + 1]
                 getters.append(slave.getter(kind, [e[0] for e in entries], buffer))
-            port = _Port(name, _chain(gathers), _chain(setters), slave.stepper(),
+            port = _Port(name, _sequence(gathers), _chain(setters), slave.stepper(),
                          _chain(getters), input_views)
             self._ports[name] = port
             for call, function in ((port.setter, "fmi2Set*"), (port.stepper, "fmi2DoStep"),
@@ -553,7 +593,8 @@ class Master:
         observers : sequence of Observer
             Already started; they are not finished here.
         progress : callable (done, total), optional
-            Called about 200 times during the run.
+            Called about 200 times during the run (at least every :data:`MAX_CHUNK`
+            steps).
 
         Returns
         -------
@@ -564,6 +605,8 @@ class Master:
         ------
         SimulationError
             A slave failed: names the component, the FMI function, the time and the log.
+        Interrupted
+            :func:`request_stop` was called.
         """
         if step_size <= 0.0:
             raise ValueError(f"step_size must be > 0 s, got {step_size}")
@@ -571,8 +614,12 @@ class Master:
         row = self._fill_row(start_time)
         for call in observe:
             call(row)
-        chunk = max(1, n_steps // 200)
+        chunk = max(1, min(n_steps // 200, MAX_CHUNK))
         for k0 in range(0, n_steps, chunk):
+            if _STOP_REQUEST:
+                t = start_time + k0 * step_size
+                raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; the "
+                                  f"rows up to that time are kept", _STOP_REQUEST[0])
             k1 = min(n_steps, k0 + chunk)
             if self.algorithm == "jacobi":
                 self._run_jacobi(start_time, step_size, k0, k1, observe)

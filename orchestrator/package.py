@@ -66,11 +66,15 @@ class Package:
         The path the user gave, for messages.
     ssd_files : list of str
         Names of the ``.ssd`` files at the root, sorted.
+    default_ssd : str
+        The SSD run when none is named: ``SystemStructure.ssd``, or the ``.ssd`` file the
+        package was opened by.
     """
 
     root: Path
     source: str
     ssd_files: list[str]
+    default_ssd: str = DEFAULT_SSD
     _tmp: tempfile.TemporaryDirectory | None = field(default=None, repr=False)
 
     def close(self) -> None:
@@ -86,14 +90,14 @@ class Package:
         self.close()
 
     def ssd_path(self, ssd: str | None = None) -> Path:
-        """Path of the selected SSD file (``SystemStructure.ssd`` by default).
+        """Path of the selected SSD file (:attr:`default_ssd` by default).
 
         Raises
         ------
         PackageError
             If the package has no such SSD; the message lists the ones it has.
         """
-        name = DEFAULT_SSD if ssd is None else ssd
+        name = self.default_ssd if ssd is None else ssd
         if name not in self.ssd_files:
             have = ", ".join(self.ssd_files) if self.ssd_files else "none"
             raise PackageError(f"{self.source}: no SSD file {name!r} at the package root "
@@ -175,9 +179,12 @@ def open_package(path: str | os.PathLike, workdir: str | os.PathLike | None = No
         return Package(root=root, source=str(path), ssd_files=_ssd_files(root))
     if src.is_file() and src.suffix.lower() == ".ssd":
         root = src.parent.resolve()
-        return Package(root=root, source=str(path), ssd_files=_ssd_files(root))
+        return Package(root=root, source=str(path), ssd_files=_ssd_files(root),
+                       default_ssd=src.name)
     if not src.exists():
         raise PackageError(f"{path}: no such SSP file or folder")
+    if not src.is_file():  # a FIFO or a device would block or never end
+        raise PackageError(f"{path}: not an SSP package (not a regular file or folder)")
     if not zipfile.is_zipfile(src):
         raise PackageError(f"{path}: not an SSP package (neither a zip archive nor a folder)")
     tmp = None
@@ -289,18 +296,30 @@ def extract_archive(archive: Path, dest: Path, limits: Limits) -> None:
             plan.append((info, target))
         total = 0
         for info, target in plan:
-            if info.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            if not target.parent.resolve().is_relative_to(root):
-                raise PackageError(f"{where}: entry {info.filename!r} resolves outside the "
-                                   f"extraction folder")
             try:
-                total = _copy_entry(zf, info, target, where, limits, total)
+                total = _extract_entry(zf, info, target, root, where, limits, total)
             except (zipfile.BadZipFile, zlib.error, EOFError) as exc:
                 raise PackageError(f"{where}: entry {info.filename!r} is corrupt "
                                    f"({exc})") from None
+            except (RuntimeError, NotImplementedError) as exc:  # encrypted, unknown method
+                raise PackageError(f"{where}: entry {info.filename!r} cannot be read: "
+                                   f"{exc}") from None
+            except OSError as exc:  # a file/folder clash, a name too long, a full disk
+                raise PackageError(f"{where}: entry {info.filename!r} cannot be written: "
+                                   f"{exc.strerror or exc}") from None
+
+
+def _extract_entry(zf: zipfile.ZipFile, info: zipfile.ZipInfo, target: Path, root: Path,
+                   where: str, limits: Limits, total: int) -> int:
+    """Write one checked entry; return the running total of decompressed bytes."""
+    if info.is_dir():
+        target.mkdir(parents=True, exist_ok=True)
+        return total
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if not target.parent.resolve().is_relative_to(root):
+        raise PackageError(f"{where}: entry {info.filename!r} resolves outside the "
+                           f"extraction folder")
+    return _copy_entry(zf, info, target, where, limits, total)
 
 
 def _check_entry_size(where: str, info: zipfile.ZipInfo, limits: Limits) -> None:

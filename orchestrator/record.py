@@ -154,8 +154,13 @@ class CsvObserver:
             self._file = open(self.path, "w", encoding="utf-8", newline="")  # noqa: SIM115
         except OSError as exc:
             raise SspError(f"cannot write the results file {self.path}: {exc.strerror}") from exc
-        self._file.write(",".join(_csv_field(c) for c in columns) + "\n")
-        self._file.flush()
+        try:
+            self._file.write(",".join(_csv_field(c) for c in columns) + "\n")
+            self._file.flush()
+        except OSError as exc:
+            self._abandon_file()
+            raise SspError(f"writing the results file {self.path} failed: "
+                           f"{exc.strerror or exc}") from None
         self._width = len(columns)
         self._buffer = np.empty((min(self.block, max(n_rows, 1)), self._width))
         self._count = 0
@@ -198,9 +203,23 @@ class CsvObserver:
                 self._stop_process()
             self.rows_written += count
         elif self._file is not None:
-            self._file.write(format_rows(self._buffer[:count].ravel().tolist(), self._width))
-            self._file.flush()
+            try:
+                self._file.write(format_rows(self._buffer[:count].ravel().tolist(),
+                                             self._width))
+                self._file.flush()
+            except OSError as exc:  # a full disk, a file size limit
+                self._abandon_file()
+                raise SspError(f"writing the results file {self.path} failed after "
+                               f"{self.rows_written} rows: {exc.strerror or exc}") from None
             self.rows_written += count
+
+    def _abandon_file(self) -> None:
+        """Close the file after a write error (what could not be written stays lost)."""
+        file, self._file = self._file, None
+        try:
+            file.close()
+        except OSError:
+            pass
 
     def _stop_process(self) -> None:
         """Close the pipe, wait for the writer; SspError with its message if it failed."""

@@ -34,6 +34,11 @@ class ExperimentError(SspError):
     """No stop time or step size could be determined, or they make no sense."""
 
 
+#: The most communication steps one run may take: 1e10 steps of a few microseconds each
+#: would already run for days; more is a mistake in the step size or the stop time.
+MAX_STEPS = 10 ** 10
+
+
 def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                        stop_time: float | None = None, step_size: float | None = None,
                        models: Mapping[str, ModelInfo] | None = None
@@ -55,7 +60,8 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     Raises
     ------
     ExperimentError
-        Missing stop time or step size, ``step_size <= 0`` or ``stop < start``.
+        Missing stop time or step size, a time that is no finite number,
+        ``step_size <= 0``, ``stop < start``, or more than :data:`MAX_STEPS` steps.
     """
     where = config.source or config.name
     t0 = start_time if start_time is not None else (config.experiment.start_time or 0.0)
@@ -72,9 +78,18 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                               "DefaultExperiment gives one; give one (--step-size H, in s)")
     if not h > 0.0 or not math.isfinite(h):
         raise ExperimentError(f"{where}: step size must be a positive number of s, got {h}")
+    for label, value in (("start", t0), ("stop", stop)):
+        if not math.isfinite(value):
+            raise ExperimentError(f"{where}: {label} time must be a finite number of s, "
+                                  f"got {value}")
     if stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
-    n_steps = int(math.floor((stop - t0) / h * (1.0 + 1e-9) + 1e-9))
+    steps = (stop - t0) / h
+    if not steps <= MAX_STEPS:
+        raise ExperimentError(f"{where}: {stop - t0:g} s at a step of {h:g} s is {steps:.3g} "
+                              f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "
+                              "unit?)")
+    n_steps = int(math.floor(steps * (1.0 + 1e-9) + 1e-9))
     return float(t0), float(stop), float(h), n_steps
 
 

@@ -17,6 +17,7 @@ record so that the validator can say ``file:line <Element>``.
 from __future__ import annotations
 
 import copy
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -285,6 +286,24 @@ def _loc(display: str, elem: etree._Element, what: str | None = None) -> Locatio
     return Location(display, elem.sourceline, what or etree.QName(elem).localname)
 
 
+def _finite(elem: etree._Element, attr: str, display: str, problems: list[str],
+            default: float | None = None) -> float | None:
+    """Attribute ``attr`` of ``elem`` as a finite float (``default`` when absent); a value
+    that is no finite number is a problem naming the file, line, element and attribute
+    (the schemas' ``xs:double`` admits NaN and INF, which no time, step or factor can be)."""
+    text = elem.get(attr)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        problems.append(f"{_loc(display, elem)}: {attr} = {text!r} is not a finite number")
+        return default
+    return value
+
+
 def _bool(text: str | None, default: bool = False) -> bool:
     if text is None:
         return default
@@ -293,10 +312,12 @@ def _bool(text: str | None, default: bool = False) -> bool:
 
 # ----------------------------------------------------------------------------- elements
 
-def _transformation(parent: etree._Element) -> Transformation | None:
+def _transformation(parent: etree._Element, display: str,
+                    problems: list[str]) -> Transformation | None:
     lt = parent.find("ssc:LinearTransformation", NS)
     if lt is not None:
-        return LinearMap(float(lt.get("factor", "1")), float(lt.get("offset", "0")))
+        return LinearMap(_finite(lt, "factor", display, problems, 1.0),
+                         _finite(lt, "offset", display, problems, 0.0))
     for kind, cast in (("Boolean", _bool), ("Integer", int), ("Enumeration", str)):
         elem = parent.find(f"ssc:{kind}MappingTransformation", NS)
         if elem is not None:
@@ -374,7 +395,7 @@ def parameter_set_from_element(root: etree._Element, display: str,
             raw = te.get("value")
             value: bool | int | float | str
             if t == "Real":
-                value = float(raw)
+                value = _finite(te, "value", display, problems, math.nan)
             elif t == "Integer":
                 value = int(raw)
             elif t == "Boolean":
@@ -386,9 +407,11 @@ def parameter_set_from_element(root: etree._Element, display: str,
     return ParameterSet(params, units, _loc(display, root))
 
 
-def mapping_from_element(root: etree._Element, display: str) -> list[MappingEntry]:
+def mapping_from_element(root: etree._Element, display: str,
+                         problems: list[str]) -> list[MappingEntry]:
     """Read an ``ssm:ParameterMapping`` element (already schema-valid) into entries."""
-    return [MappingEntry(e.get("source"), e.get("target"), _transformation(e),
+    return [MappingEntry(e.get("source"), e.get("target"),
+                         _transformation(e, display, problems),
                          _bool(e.get("suppressUnitConversion")), _loc(display, e))
             for e in root.findall("ssm:MappingEntry", NS)]
 
@@ -428,7 +451,7 @@ def _bindings(elem: etree._Element, display: str, problems: list[str]) -> list[P
                 found = schema_problems(inline_map, "ssm", display)
                 problems.extend(found)
                 if not found:
-                    mapping = mapping_from_element(inline_map, display)
+                    mapping = mapping_from_element(inline_map, display, problems)
             elif not mapping_source:
                 problems.append(f"{_loc(display, m)}: neither a source nor an inline "
                                 f"ssm:ParameterMapping")
@@ -468,14 +491,16 @@ def _system(elem: etree._Element, display: str, problems: list[str]) -> SystemDe
     for c in holder.findall("ssd:Connection", NS) if holder is not None else []:
         connections.append(ConnectionDef(
             c.get("startElement") or None, c.get("startConnector"),
-            c.get("endElement") or None, c.get("endConnector"), _transformation(c),
+            c.get("endElement") or None, c.get("endConnector"),
+            _transformation(c, display, problems),
             _bool(c.get("suppressUnitConversion")), _loc(display, c)))
     return SystemDef(elem.get("name"), _connectors(elem, display, problems),
                      _bindings(elem, display, problems), elements, connections,
                      _loc(display, elem))
 
 
-def _step_size(elem: etree._Element | None) -> float | None:
+def _step_size(elem: etree._Element | None, display: str,
+               problems: list[str]) -> float | None:
     """First ``stepSize`` attribute on any element inside ``elem``'s Annotations."""
     if elem is None:
         return None
@@ -486,7 +511,7 @@ def _step_size(elem: etree._Element | None) -> float | None:
         return None
     for node in annotations.iter():
         if isinstance(node.tag, str) and node.get("stepSize") is not None:
-            return float(node.get("stepSize"))
+            return _finite(node, "stepSize", display, problems)
     return None
 
 
@@ -530,11 +555,11 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     experiment = DefaultExperimentDef()
     if exp is not None:
         experiment = DefaultExperimentDef(
-            float(exp.get("startTime")) if exp.get("startTime") is not None else None,
-            float(exp.get("stopTime")) if exp.get("stopTime") is not None else None,
-            _step_size(exp), _loc(display, exp))
+            _finite(exp, "startTime", display, problems),
+            _finite(exp, "stopTime", display, problems),
+            _step_size(exp, display, problems), _loc(display, exp))
     if experiment.step_size is None:
-        experiment.step_size = _step_size(system_elem)
+        experiment.step_size = _step_size(system_elem, display, problems)
     return SsdDocument(display, root.get("name"), root.get("version"), system, units,
                        experiment, problems)
 
@@ -570,4 +595,7 @@ def read_ssm(path: Path, display: str) -> list[MappingEntry]:
     problems = schema_problems(root, "ssm", display)
     if problems:
         raise SystemStructureError(problems, display)
-    return mapping_from_element(root, display)
+    entries = mapping_from_element(root, display, problems)
+    if problems:
+        raise SystemStructureError(problems, display)
+    return entries

@@ -13,6 +13,7 @@ value, ``end = factor_lt * convert(start) + offset_lt``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -65,7 +66,7 @@ def unit_from_attributes(name: str, attributes: dict[str, str]) -> Unit:
     Raises
     ------
     UnitError
-        If an exponent is not an integer or factor/offset not a number (or factor 0).
+        If an exponent is not an integer or factor/offset not a finite number (or factor 0).
     """
     try:
         exponents = tuple(int(attributes.get(b, "0")) for b in BASE_UNITS)
@@ -73,6 +74,9 @@ def unit_from_attributes(name: str, attributes: dict[str, str]) -> Unit:
         offset = float(attributes.get("offset", "0"))
     except ValueError as exc:
         raise UnitError(f"unit {name!r}: bad BaseUnit attribute ({exc})") from None
+    if not (math.isfinite(factor) and math.isfinite(offset)):
+        raise UnitError(f"unit {name!r}: BaseUnit factor {factor} and offset {offset} must "
+                        "be finite numbers")
     if factor == 0.0:
         raise UnitError(f"unit {name!r}: BaseUnit factor is 0")
     return Unit(name, exponents, factor, offset)  # type: ignore[arg-type]

@@ -28,6 +28,7 @@ Chains that start at a system connector not fed by any FMU output (e.g. a top-le
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -171,6 +172,9 @@ def fmi_type(var: ModelVariable) -> str:
 
 # ----------------------------------------------------------------------------- flatten
 
+_C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 def _load_component(flat: Flat, comp: FlatComponent) -> None:
     d = comp.definition
     who = f"component {comp.name}"
@@ -187,7 +191,12 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
     except ValueError as exc:
         flat.problem(d.location, f"{who}: {exc}")
         return
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as exc:  # a name too long for the file system, say
+        flat.problem(d.location, f"{who}: FMU file {d.source!r}: {exc.strerror}")
+        return
+    if not found:
         flat.problem(d.location, f"{who}: FMU file {d.source!r} not found in the package")
         return
     try:
@@ -204,6 +213,13 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
         flat.problem(d.location, f"{who}: FMU {d.source!r} does not support co-simulation "
                                  f"(no <CoSimulation> in its modelDescription.xml)")
         return
+    identifier = md.coSimulation.modelIdentifier
+    if not _C_IDENTIFIER.fullmatch(identifier or ""):
+        # FMI 2.0, 2.2.1: the modelIdentifier is a C name; it also names the FMU's
+        # extraction folder and its shared library, so nothing else may pass.
+        flat.problem(d.location, f"{who}: FMU {d.source!r}: modelIdentifier {identifier!r} "
+                                 "is not a C identifier (FMI 2.0, section 2.2.1)")
+        return
     comp.fmu, comp.md = path, md
     comp.variables = {v.name: v for v in md.modelVariables}
     for u in md.unitDefinitions:
@@ -211,7 +227,11 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
         attrs = {} if b is None else {k: str(getattr(b, k)) for k in
                                       ("kg", "m", "s", "A", "K", "mol", "cd", "rad",
                                        "factor", "offset")}
-        comp.units[u.name] = unit_from_attributes(u.name, attrs)
+        try:
+            comp.units[u.name] = unit_from_attributes(u.name, attrs)
+        except UnitError as exc:
+            flat.problem(d.location, f"{who}: modelDescription.xml of {d.source!r}, "
+                                     f"<UnitDefinitions>: {exc}")
     for c in d.connectors.values():
         var = comp.variables.get(c.name)
         if var is None:
@@ -260,6 +280,12 @@ def _walk(flat: Flat, system: SystemDef, path: tuple) -> None:
             _walk(flat, element, (*path, element.name))
         else:
             full = ".".join((*path, element.name))
+            if full in flat.components:
+                # "x.y" beside a system "x" holding "y": one flat name for two components.
+                flat.problem(element.location, f"component {full}: the flattened name is "
+                                               f"also that of the component declared at "
+                                               f"{flat.components[full].definition.location}")
+                continue
             comp = FlatComponent(full, element, len(path) + 1)
             flat.components[full] = comp
             _load_component(flat, comp)

@@ -36,7 +36,8 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     title = f"{exp.name} (thesis Fig. {exp.figure})"
     plot_run(result, title, out / f"{exp.name}.png")
     sim = float(result["time"][-1] - result["time"][0])
-    print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}")
+    print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
+          f"{out / (exp.name + '.png')}")
     return result
 
 
@@ -83,13 +84,20 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "all":
             chosen = ex.all_experiments()
         else:
+            if not args.names:
+                known = ", ".join(e.name for e in ex.all_experiments())
+                print(f"error: `run` needs experiment names (known: {known})", file=sys.stderr)
+                return 2
             chosen = [ex.experiment(n) for n in args.names]
         results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm)
                    for e in chosen}
         if args.command == "all":
             print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
         return 0
-    except (SspError, KeyError, FileNotFoundError) as exc:
+    except KeyError as exc:  # str() of a KeyError quotes its message
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 2
+    except (SspError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -112,6 +112,23 @@ def test_linear_transformation_applied():
         assert result["g.y"].tolist() == pytest.approx([1.002, 1.002, 1.002], rel=1e-15)
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_linear_transformation_on_one_of_several_inputs(algorithm):
+    # A component with three inputs, one of them scaled: the gathered inputs and the
+    # transformation run as a sequence (np.take returns its array, which is no status).
+    def compute(v):
+        v["y"] = 100.0 * v["a"] + 10.0 * v["b"] + v["c"]
+    slaves = {"s1": source("s1", 2.0), "s2": source("s2", 0.0), "s3": source("s3", 3.0),
+              "sum": MockSlave("sum", inputs={"a": 0.0, "b": 0.0, "c": 0.0},
+                               outputs={"y": 0.0}, compute=compute,
+                               feedthrough={"y": ("a", "b", "c")})}
+    config = system(slaves, [("s1.y", "sum.a", 0.5, 0.0), ("s2.y", "sum.b", 1.0, 4.0),
+                             ("s3.y", "sum.c")])
+    result = simulate_system(config, slaves, stop_time=0.2, step_size=0.1,
+                             algorithm=algorithm)
+    assert result["sum.y"].tolist() == [100.0 + 40.0 + 3.0] * 3
+
+
 def test_algebraic_loop_is_reported_by_name():
     slaves = {"g1": gain("g1", 0.5), "g2": gain("g2", 0.5)}
     config = system(slaves, [("g1.y", "g2.u"), ("g2.y", "g1.u")])

@@ -121,3 +121,16 @@ def test_packing_twice_gives_identical_bytes(fmu_dir, tmp_path):
 def test_pack_names_a_missing_fmu(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"FMU \w+ not built"):
         sspfiles.pack(tmp_path, tmp_path / "out")
+
+
+def test_scenarios_run_without_or_with_unknown_names_says_what_exists(tmp_path, capsys):
+    from scenarios.__main__ import main
+
+    package = tmp_path / "p.ssp"
+    package.write_bytes(b"")  # only checked to exist: the names are refused first
+    assert main(["run", "--ssp", str(package), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "`run` needs experiment names (known: position_fref0," in err
+    assert main(["run", "bogus", "--ssp", str(package), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: unknown experiment 'bogus'; known: position_fref0")

@@ -1,0 +1,281 @@
+"""Broken and hostile input met in a review: each gets a clear error, no traceback, no
+write outside the output, FMUs freed, the rows so far kept."""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+import sspwriter as w
+
+from orchestrator import build
+from orchestrator.errors import PackageError, SspError, SystemStructureError
+from orchestrator.loader import load
+from orchestrator.package import open_package
+from orchestrator.run import MAX_STEPS, ExperimentError, run
+
+REPO = Path(__file__).resolve().parents[2]
+SRC = [w.connector("y", "output")]
+
+
+def source_package(tmp_path: Path, test_fmus, *, stop="1.0", step="0.1", extra_ssd="",
+                   fmu: bytes | Path | None = None, elements: list[str] | None = None,
+                   name: str = "p.ssp", params: str = "") -> Path:
+    """A package of one Source FMU ``src`` (``y = a + b t``)."""
+    comps = elements if elements is not None else [
+        w.component("src", "resources/Source.fmu", *SRC, params=params)]
+    text = w.ssd(w.system("top", comps)).replace(
+        "</ssd:SystemStructureDescription>",
+        f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"><ssd:Annotations>'
+        f'<ssc:Annotation type="org.example"><x:M xmlns:x="urn:x" stepSize="{step}"/>'
+        f"</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>{extra_ssd}"
+        "</ssd:SystemStructureDescription>")
+    files = {"SystemStructure.ssd": text,
+             "resources/Source.fmu": fmu if fmu is not None else test_fmus["Source"]}
+    return w.write_ssp(tmp_path / name, files)
+
+
+def patched_fmu(fmu: Path, edit=None, add: dict[str, bytes] | None = None) -> bytes:
+    """The bytes of ``fmu`` with ``edit(modelDescription text)`` applied and entries added."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "modelDescription.xml" and edit is not None:
+                data = edit(data.decode()).encode()
+            zout.writestr(info, data)
+        for name, data in (add or {}).items():
+            zout.writestr(name, data)
+    return out.getvalue()
+
+
+# ----------------------------------------------------------------------------- times
+
+@pytest.mark.parametrize("attr,value", [("stopTime", "INF"), ("stopTime", "NaN"),
+                                        ("startTime", "-INF")])
+def test_non_finite_default_experiment_is_named(tmp_path, test_fmus, attr, value):
+    ssp = source_package(tmp_path, test_fmus)
+    text = zipfile.ZipFile(ssp).read("SystemStructure.ssd").decode()
+    text = text.replace('startTime="0" stopTime="1.0"',
+                        'startTime="0" stopTime="1.0"'.replace(
+                            f'{attr}="{"0" if attr == "startTime" else "1.0"}"',
+                            f'{attr}="{value}"'))
+    bad = w.write_ssp(tmp_path / "bad.ssp", {"SystemStructure.ssd": text,
+                                             "resources/Source.fmu": test_fmus["Source"]})
+    with pytest.raises(SystemStructureError,
+                       match=rf"SystemStructure.ssd:\d+ <DefaultExperiment>: {attr} = "
+                             rf"'{value}' is not a finite number"):
+        load(bad)
+
+
+@pytest.mark.parametrize("step", ["abc", ""])
+def test_non_numeric_step_size_annotation_is_named(tmp_path, test_fmus, step):
+    ssp = source_package(tmp_path, test_fmus, step=step)
+    with pytest.raises(SystemStructureError, match=rf"<M>: stepSize = '{step}' is not a "
+                                                   "finite number"):
+        load(ssp)
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    (dict(stop_time=float("inf")), "stop time must be a finite number"),
+    (dict(stop_time=float("nan")), "stop time must be a finite number"),
+    (dict(start_time=float("nan")), "start time must be a finite number"),
+    (dict(start_time=-1e308, stop_time=1e308), "steps, more than"),
+    (dict(step_size=1e-300), "steps, more than"),
+])
+def test_experiment_overrides_that_make_no_sense(tmp_path, test_fmus, kwargs, message):
+    ssp = source_package(tmp_path, test_fmus)
+    with pytest.raises(ExperimentError, match=message):
+        run(ssp, **kwargs)
+    assert build.live_instance_count() == 0
+    assert MAX_STEPS == 10 ** 10
+
+
+def test_cli_reports_a_non_finite_stop_time_without_traceback(tmp_path, test_fmus):
+    ssp = source_package(tmp_path, test_fmus)
+    proc = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(ssp),
+                           "--stop-time", "inf", "-o", str(tmp_path / "o.csv")],
+                          cwd=REPO, capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert "stop time must be a finite number of s, got inf" in proc.stderr
+
+
+# ----------------------------------------------------------------------------- SSD/SSV
+
+def test_non_finite_linear_transformation_is_named(tmp_path, test_fmus):
+    comps = [w.component("src", "resources/Source.fmu", *SRC),
+             w.component("g", "resources/Gain.fmu", w.connector("u", "input"),
+                         w.connector("y", "output"))]
+    text = w.ssd(w.system("top", comps, [w.connection("src.y", "g.u",
+                                                      w.linear(factor="NaN"))]), stop=1.0)
+    ssp = w.write_ssp(tmp_path / "lt.ssp", {"SystemStructure.ssd": text,
+                                            "resources/Source.fmu": test_fmus["Source"],
+                                            "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError, match=r"<LinearTransformation>: factor = 'NaN' "
+                                                   "is not a finite number"):
+        load(ssp)
+
+
+def test_non_finite_parameter_value_names_the_ssv_file(tmp_path, test_fmus):
+    ssv = w.parameter_set(w.parameter("a", "Real", "NaN"), root=True)
+    ssp = source_package(tmp_path, test_fmus,
+                         params=w.bindings(w.binding(source="resources/p.ssv")))
+    with zipfile.ZipFile(ssp, "a") as zf:
+        zf.writestr("resources/p.ssv", ssv)
+    with pytest.raises(SystemStructureError, match=r"p.ssv:\d+ <Real>: value = 'NaN' is not "
+                                                   "a finite number"):
+        load(ssp)
+
+
+def test_two_components_with_one_flat_name_are_refused(tmp_path, test_fmus):
+    inner = w.system("x", [w.component("y", "resources/Source.fmu", *SRC)])
+    comps = [w.component("x.y", "resources/Source.fmu", *SRC), inner]
+    ssp = source_package(tmp_path, test_fmus, elements=comps)
+    with pytest.raises(SystemStructureError, match=r"component x.y: the flattened name is "
+                                                   r"also that of the component declared at"):
+        load(ssp)
+
+
+def test_an_ssd_file_given_as_the_package_is_the_one_run(tmp_path, test_fmus):
+    folder = tmp_path / "pkg"
+    w.write_dir(folder, {
+        "SystemStructure.ssd": w.ssd(w.system("default", [
+            w.component("src", "resources/Source.fmu", *SRC)]), stop=0.2),
+        "other.ssd": w.ssd(w.system("other", [
+            w.component("other_src", "resources/Source.fmu", *SRC)]), stop=0.2),
+        "resources/Source.fmu": test_fmus["Source"]})
+    result = run(folder / "other.ssd", step_size=0.1)
+    assert result.dtype.names == ("time", "other_src.y")
+
+
+def test_a_fifo_is_not_opened(tmp_path):
+    fifo = tmp_path / "pipe.ssp"
+    os.mkfifo(fifo)
+    with pytest.raises(PackageError, match="not a regular file or folder"):
+        open_package(fifo)
+
+
+def test_a_source_name_too_long_for_the_file_system(tmp_path, test_fmus):
+    comps = [w.component("src", "resources/" + "A" * 300 + ".fmu", *SRC)]
+    ssp = source_package(tmp_path, test_fmus, elements=comps)
+    with pytest.raises(SystemStructureError, match=r"component src: FMU file 'resources/AAA"):
+        load(ssp)
+
+
+# ----------------------------------------------------------------------------- FMUs
+
+def test_model_identifier_that_is_no_c_name_is_refused_before_extraction(tmp_path,
+                                                                         test_fmus):
+    target = tmp_path / "escaped"
+    fmu = patched_fmu(test_fmus["Source"], lambda md: md.replace(
+        'modelIdentifier="Source"', f'modelIdentifier="../../{target}/pwn"'))
+    ssp = source_package(tmp_path, test_fmus, fmu=fmu)
+    with pytest.raises(SystemStructureError, match=r"modelIdentifier '.*pwn' is not a C "
+                                                   r"identifier"):
+        run(ssp)
+    assert not target.exists()
+
+
+@pytest.mark.parametrize("factor", ["0", "NaN", "INF"])
+def test_unit_with_a_bad_factor_in_an_fmu_is_named(tmp_path, test_fmus, factor):
+    unit = f'<Unit name="m"><BaseUnit m="1" factor="{factor}"/></Unit>'
+
+    def edit(md: str) -> str:
+        if "<UnitDefinitions>" in md:
+            return md.replace("<UnitDefinitions>", "<UnitDefinitions>" + unit, 1)
+        return re.sub(r"(<CoSimulation[^>]*/>|</CoSimulation>)",
+                      lambda m: m.group(1) + f"<UnitDefinitions>{unit}</UnitDefinitions>",
+                      md, count=1)
+    fmu = patched_fmu(test_fmus["Source"], edit)
+    ssp = source_package(tmp_path, test_fmus, fmu=fmu)
+    with pytest.raises(SystemStructureError, match=r"component src: modelDescription.xml of "
+                                                   r"'resources/Source.fmu', "
+                                                   r"<UnitDefinitions>: unit 'm'"):
+        load(ssp)
+
+
+def test_a_zip_bomb_inside_an_fmu_is_refused(tmp_path, test_fmus):
+    fmu = patched_fmu(test_fmus["Source"], add={"documentation/zeros.bin": bytes(8 << 20)})
+    ssp = source_package(tmp_path, test_fmus, fmu=fmu)
+    with pytest.raises(PackageError, match=r"entry 'documentation/zeros.bin' has compression "
+                                           r"ratio \d+, over the limit"):
+        run(ssp)
+    assert build.live_instance_count() == 0
+
+
+def _flag_entry(data: bytes, name: str, *, flag: int = 0, method: int | None = None) -> bytes:
+    """Set general-purpose ``flag`` bits and the compression ``method`` of entry ``name`` in
+    both its local and its central header."""
+    buf = bytearray(data)
+    encoded = name.encode()
+    for sig, flag_at, method_at, name_at in ((b"PK\x03\x04", 6, 8, 30),
+                                              (b"PK\x01\x02", 8, 10, 46)):
+        pos = buf.find(sig)
+        while pos >= 0:
+            if buf[pos + name_at:pos + name_at + len(encoded)] == encoded:
+                buf[pos + flag_at] |= flag
+                if method is not None:
+                    buf[pos + method_at:pos + method_at + 2] = method.to_bytes(2, "little")
+            pos = buf.find(sig, pos + 4)
+    return bytes(buf)
+
+
+@pytest.mark.parametrize("kind,message", [
+    ("encrypted", "cannot be read: File .* is encrypted"),
+    ("method", "cannot be read: .*compression method"),
+    ("clash", "cannot be written"),
+    ("long", "cannot be written: File name too long"),
+])
+def test_entries_that_cannot_be_extracted_are_named(tmp_path, kind, message):
+    entries = {"SystemStructure.ssd": w.ssd(w.system("root", [])), "resources/a.txt": "x"}
+    if kind == "clash":
+        entries["resources/a.txt/inner.txt"] = "y"
+    if kind == "long":
+        entries["resources/" + "L" * 300] = "z"
+    path = w.write_ssp(tmp_path / "p.ssp", entries)
+    if kind == "encrypted":
+        path.write_bytes(_flag_entry(path.read_bytes(), "resources/a.txt", flag=1))
+    if kind == "method":
+        path.write_bytes(_flag_entry(path.read_bytes(), "resources/a.txt", method=99))
+    with pytest.raises(PackageError, match=rf"p.ssp: entry '.*' {message}"):
+        open_package(path, workdir=tmp_path / "out")
+
+
+# ----------------------------------------------------------------------------- output
+
+def test_a_full_disk_is_an_error_naming_the_results_file(tmp_path, test_fmus):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    ssp = source_package(tmp_path, test_fmus)
+    with pytest.raises(SspError, match="writing the results file /dev/full failed"):
+        run(ssp, output="/dev/full", in_memory=False)
+    assert build.live_instance_count() == 0
+
+
+@pytest.mark.parametrize("sig,status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_ends_the_run_cleanly(tmp_path, test_fmus, sig, status):
+    ssp = source_package(tmp_path, test_fmus, stop="1e6", step="1e-3")
+    out = tmp_path / "o.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(ssp), "-o",
+                             str(out), "--no-progress"], cwd=REPO, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 60
+    while (not out.exists() or out.stat().st_size < 20000) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    assert f"interrupted: run stopped ({signal.Signals(sig).name}) at t = " in err
+    assert "Traceback" not in err
+    lines = out.read_text().splitlines()
+    assert len(lines) > 2 and lines[0] == "time,src.y"
+    assert all(len(line.split(",")) == 2 for line in lines[1:])  # every row complete
