@@ -196,7 +196,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="output directory (default build/fmus)")
     parser.add_argument("--only", action="append", metavar="NAME",
                         help="build only this FMU (repeatable)")
-    parser.add_argument("--jobs", type=int, default=None, help="parallel builds")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="parallel builds (default: the number of CPUs, at most the "
+                             "number of FMUs)")
     args = parser.parse_args(argv)
     try:
         for path in build_all(args.out, args.only, args.jobs):

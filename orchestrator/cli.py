@@ -101,7 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
                                "as solvable by iteration")
 
     info = commands.add_parser(
-        "info", help="describe a package: components, connections, parameters, experiment")
+        "info", help="describe a package: components, connections, parameters, experiment",
+        description="List the SSD files of the package and, for the selected SSD, its "
+                    "components (FMU, model), connections, the parameter values after "
+                    "all bindings (SI values as the FMUs receive them) and the "
+                    "experiment (start, stop, step in s).")
     package_args(info)
     return parser
 

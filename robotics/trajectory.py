@@ -627,9 +627,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m robotics.trajectory",
         description="Generate the IRB 6 / IRB 2000 reference table (thesis chapter 3, 5.1).",
+        epilog="Configuration keys (SI units; missing keys take the defaults, see "
+               "--print-config): waypoints (IRB 6 tool positions, m), zones (zone radii, m), "
+               "j4, j5 (IRB 6 wrist joints, rad), tool_length (m), gamma (largest "
+               "Cartesian deviation of the joint path, m), delta (initial spline step, m), "
+               "dl (profile sample spacing, m), n (LP horizon), method (linear, symmetric "
+               "or optimal), limits, h (table period, s), min_duration (s), tau (velocity "
+               "filter time constant, s), q2000_near (IRB 2000 joints, rad). Details: "
+               "robotics.trajectory.TrajectoryConfig and robotics/data/README.md.",
     )
     parser.add_argument("config", nargs="?", help="JSON configuration (default: built-in)")
-    parser.add_argument("--out", required=True, help="CSV table to write")
+    parser.add_argument("--out", help="CSV table to write (required unless --print-config "
+                                      "alone)")
     parser.add_argument("--plots", help="directory for PNG plots")
     parser.add_argument("--print-config", action="store_true",
                         help="print the configuration used as JSON")
@@ -648,6 +657,10 @@ def main(argv=None) -> int:
             config = TrajectoryConfig.from_dict(data, source=args.config)
         if args.print_config:
             print(json.dumps(config.to_dict(), indent=2))
+            if args.out is None:
+                return 0
+        if args.out is None:
+            parser.error("--out is required (the CSV table to write)")
         traj = generate(config)
         out = write_table(args.out, traj.time, traj.q6, traj.q_nom, traj.qd_nom)
         print(f"wrote {out} ({traj.time.size} rows, motion {traj.profile.duration:.3f} s, "

@@ -202,3 +202,17 @@ def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
     cfg.write_text("{bad json")
     assert main([str(cfg), "--out", str(tmp_path / "x.csv")]) == 2
     assert "c.json: line 1: invalid JSON" in capsys.readouterr().err
+
+
+def test_cli_print_config_alone_prints_the_defaults_and_writes_nothing(tmp_path, capsys,
+                                                                       monkeypatch):
+    from robotics.trajectory import DEFAULT_CONFIG, main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["--print-config"]) == 0
+    assert json.loads(capsys.readouterr().out) == DEFAULT_CONFIG.to_dict()
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(SystemExit) as stop:
+        main([])
+    assert stop.value.code == 2
+    assert "--out is required" in capsys.readouterr().err
