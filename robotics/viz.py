@@ -818,7 +818,9 @@ class TaskView:
             Line2D([], [], color="tab:blue", lw=4, label="IRB 6 (master)"),
             Line2D([], [], color="tab:orange", lw=4, label="IRB 2000 (slave)"),
             Line2D([], [], color="saddlebrown", lw=5, label="beam, 1.0 m from the IRB 6 tool"),
-            Line2D([], [], color="red", lw=5, label="joint out of its limits"),
+            Line2D([], [], color="red", lw=5, label="joint out of its limits (thick, labelled)"),
+            Line2D([], [], color="r", lw=1.5,
+                   label="tool frames: x red, y green, z blue (thin)"),
         ]
         if show_force:
             handles.append(

@@ -33,8 +33,8 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     t0 = time.perf_counter()
     result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm)
     wall = time.perf_counter() - t0
-    title = f"{exp.name} (thesis Fig. {exp.figure})"
-    plot_run(result, title, out / f"{exp.name}.png")
+    pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
+    plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse)
     sim = float(result["time"][-1] - result["time"][0])
     print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
           f"{out / (exp.name + '.png')}")

@@ -113,6 +113,25 @@ class Experiment:
     def ssd(self) -> str:
         return f"{self.name}.ssd"
 
+    @property
+    def pulse(self) -> bool:
+        """Whether the run has the 10 N disturbance pulse (:data:`PULSE`)."""
+        return self.disturbance_set == "dist_pulse"
+
+    @property
+    def title(self) -> str:
+        """Plain words: ``Admittance control, F_ref = 0, 10 N pulse on Fz at 2.5 s``."""
+        scheme = {"position": "Position control (no force feedback)",
+                  "direct_force": "Direct force control", "impedance": "Impedance control",
+                  "admittance": "Admittance control"}[self.scheme]
+        fref = {"fref_zero": "F_ref = 0",
+                "fref_const": "F_ref = (1, 2, 3) N, (200, 100, 50) N.mm",
+                "fref_varying": "varying F_ref"}[self.fref_set]
+        parts = [scheme] + ([] if self.scheme == "position" else [fref])
+        if self.pulse:
+            parts.append(f"{PULSE['amplitude']:g} N pulse on Fz at {PULSE['start']:g} s")
+        return ", ".join(parts) + f" (thesis Fig. {self.figure})"
+
 
 def all_experiments() -> list[Experiment]:
     """The 14 runs of Figures 5.5-5.18, in the order of :data:`FIGURES`."""

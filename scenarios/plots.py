@@ -15,11 +15,13 @@ from scenarios.metrics import column, deviation, reference, wrench  # noqa: E402
 _COLORS = ("tab:blue", "tab:green", "tab:red")
 
 
-def plot_run(result: np.ndarray, title: str, path: Path) -> Path:
+def plot_run(result: np.ndarray, title: str, path: Path,
+             pulse: tuple[float, float] | None = None) -> Path:
     """Three panels over time: forces (N), torques (N.m), position deviation (mm).
 
     Solid lines are the true contact wrench of the beam on the gripper (contact frame),
-    dashed lines the force reference where the run has one.
+    dashed lines the force reference where the run has one; ``pulse`` = (start, duration)
+    in s shades the disturbance pulse in every panel.
     """
     t = column(result, "time")
     F = wrench(result)
@@ -38,14 +40,19 @@ def plot_run(result: np.ndarray, title: str, path: Path) -> Path:
                         label=f"{labels[k]} ref")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8, ncol=2)
+        ax.legend(loc="upper right", fontsize=8, ncol=3)
     for k, name in enumerate(("dx", "dy", "dz")):
         axes[2].plot(t, dev[:, k], color=_COLORS[k], lw=1.2, label=name)
     axes[2].set_ylabel("gripper - beam end [mm]")
     axes[2].set_xlabel("time [s]")
     axes[2].grid(True, alpha=0.3)
-    axes[2].legend(loc="upper right", fontsize=8)
-    fig.suptitle(title)
+    if pulse is not None:
+        for ax in axes:
+            ax.axvspan(pulse[0], pulse[0] + pulse[1], color="0.6", alpha=0.35, lw=0,
+                       label="disturbance pulse" if ax is axes[2] else None)
+    axes[2].legend(loc="upper right", fontsize=8, ncol=4)
+    fig.suptitle(f"{title}\ncontact wrench of the beam on the gripper, contact frame",
+                 fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

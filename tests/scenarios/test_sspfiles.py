@@ -134,3 +134,15 @@ def test_scenarios_run_without_or_with_unknown_names_says_what_exists(tmp_path, 
     assert main(["run", "bogus", "--ssp", str(package), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: unknown experiment 'bogus'; known: position_fref0")
+
+
+def test_experiment_titles_say_the_scheme_reference_and_pulse_in_words():
+    from scenarios.experiments import experiment
+
+    assert experiment("admittance_fref0_pulse").title == (
+        "Admittance control, F_ref = 0, 10 N pulse on Fz at 2.5 s (thesis Fig. 5.12)")
+    assert experiment("position_fref0").title.startswith(
+        "Position control (no force feedback) (thesis Fig.")
+    assert "F_ref = (1, 2, 3) N, (200, 100, 50) N.mm" in experiment(
+        "direct_force_fref_const").title
+    assert not experiment("direct_force_fref_varying").pulse
