@@ -72,7 +72,10 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
         With every problem found (schema, structure, FMUs, parameters, units).
     """
     path = package.ssd_path(ssd)
-    doc = read_ssd(path, path.name)
+    try:
+        doc = read_ssd(path, path.name)
+    except SystemStructureError as exc:  # name the package too, as below
+        raise SystemStructureError(exc.problems, f"{package.source} ({path.name})") from None
     flat = flatten(doc, package)
     conns = connections(flat)
     routes = parameter_routes(flat)

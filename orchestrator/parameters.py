@@ -285,4 +285,26 @@ def resolve_parameters(flat: Flat) -> tuple[dict[str, dict[str, Value]], list[st
     values: dict[str, dict[str, Value]] = {}
     for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
         values.setdefault(comp, {})[var] = a.value
+    problems += _alias_conflicts(flat, assignments)
     return values, problems
+
+
+def _alias_conflicts(flat: Flat, assignments: dict[tuple[str, str], _Assignment]) -> list[str]:
+    """Two variables of one FMU with the same type and valueReference are aliases (FMI 2.0,
+    2.2.7): they hold one value, so bindings giving them different values contradict each
+    other (the later would silently win)."""
+    problems = []
+    seen: dict[tuple[str, str, int], tuple[str, _Assignment]] = {}
+    for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
+        variable = flat.components[comp].variables.get(var)
+        if variable is None:
+            continue
+        key = (comp, variable.type, variable.valueReference)
+        if key in seen and seen[key][1].value != a.value:
+            other, first = seen[key]
+            problems.append(f"{a.location}: {comp}.{var} = {a.value!r} contradicts "
+                            f"{comp}.{other} = {first.value!r} ({first.location}): both are "
+                            f"the {variable.type} with valueReference "
+                            f"{variable.valueReference} (aliases)")
+        seen.setdefault(key, (var, a))
+    return problems

@@ -279,3 +279,41 @@ def test_a_signal_ends_the_run_cleanly(tmp_path, test_fmus, sig, status):
     lines = out.read_text().splitlines()
     assert len(lines) > 2 and lines[0] == "time,src.y"
     assert all(len(line.split(",")) == 2 for line in lines[1:])  # every row complete
+
+
+@pytest.mark.parametrize("b,conflict", [(2.0, True), (1.0, False)])
+def test_aliased_parameters_bound_to_different_values_are_refused(tmp_path, test_fmus, b,
+                                                                  conflict):
+    fmu = patched_fmu(test_fmus["Source"], lambda md: md.replace(
+        'name="b" valueReference="1"', 'name="b" valueReference="0"'))
+    params = w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("a", "Real", 1.0), w.parameter("b", "Real", b))))
+    ssp = source_package(tmp_path, test_fmus, fmu=fmu, params=params)
+    if conflict:
+        with pytest.raises(SystemStructureError, match=r"src.b = 2.0 contradicts src.a = 1.0 "
+                                                       r".*valueReference 0 \(aliases\)"):
+            load(ssp)
+    else:
+        load(ssp).close()
+
+
+def test_an_ssd_syntax_error_names_the_package_too(tmp_path, test_fmus):
+    ssp = w.write_ssp(tmp_path / "broken.ssp", {"SystemStructure.ssd": "<ssd:System"})
+    with pytest.raises(SystemStructureError, match=r"broken.ssp \(SystemStructure.ssd\): "
+                                                   r"1 problem"):
+        load(ssp)
+
+
+def test_a_negative_fmu_default_step_names_the_component(tmp_path, test_fmus):
+    def edit(md: str) -> str:  # DefaultExperiment stands just before ModelVariables
+        md = re.sub(r"<DefaultExperiment[^>]*/>", "", md)
+        return md.replace("<ModelVariables>",
+                          '<DefaultExperiment stepSize="-1"/><ModelVariables>', 1)
+    fmu = patched_fmu(test_fmus["Source"], edit)
+    text = w.ssd(w.system("top", [w.component("src", "resources/Source.fmu", *SRC)]), stop=1.0)
+    ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text,
+                                           "resources/Source.fmu": fmu})
+    with pytest.raises(ExperimentError, match=r"component src: the FMU's DefaultExperiment "
+                                              r"stepSize -1.0 is not a positive number"):
+        run(ssp)
+    assert build.live_instance_count() == 0
