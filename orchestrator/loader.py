@@ -14,6 +14,7 @@ caller passes ``workdir`` (then the caller owns that folder).
 
 from __future__ import annotations
 
+import math
 import os
 
 from .config import Experiment, SystemConfig
@@ -24,7 +25,9 @@ from .ssd import read_ssd
 from .validate import build_config, connections, flatten, parameter_routes
 
 
-def _experiment(doc, flat) -> Experiment:
+def _experiment(doc, flat, problems: list[str]) -> Experiment:
+    """The SSD's experiment; without an SSD step size, the smallest FMU DefaultExperiment
+    stepSize (one that is no positive number is a problem naming the component)."""
     exp = doc.experiment
     step = exp.step_size
     if step is None:
@@ -32,7 +35,13 @@ def _experiment(doc, flat) -> Experiment:
         for comp in flat.components.values():
             de = comp.md.defaultExperiment if comp.md is not None else None
             if de is not None and de.stepSize is not None:
-                steps.append(float(de.stepSize))
+                value = float(de.stepSize)
+                if not (math.isfinite(value) and value > 0.0):
+                    problems.append(f"{comp.definition.location}: component {comp.name}: "
+                                    f"the FMU's DefaultExperiment stepSize {de.stepSize} is "
+                                    "not a positive number of s (give the SSD a step size)")
+                    continue
+                steps.append(value)
         step = min(steps) if steps else None
     start = exp.start_time if exp.start_time is not None else 0.0
     return Experiment(start, exp.stop_time, step)
@@ -80,10 +89,11 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
     conns = connections(flat)
     routes = parameter_routes(flat)
     values, param_problems = resolve_parameters(flat)
-    problems = _problems(flat, routes + param_problems)
+    experiment_problems: list[str] = []
+    experiment = _experiment(doc, flat, experiment_problems)
+    problems = _problems(flat, routes + param_problems + experiment_problems)
     if problems:
         raise SystemStructureError(problems, f"{package.source} ({path.name})")
-    experiment = _experiment(doc, flat)
     return build_config(flat, conns, values, experiment)
 
 

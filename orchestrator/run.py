@@ -71,12 +71,6 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                               "stopTime; give one (--stop-time T, in s)")
     h = step_size if step_size is not None else config.experiment.step_size
     if h is None and models:
-        for name, m in models.items():
-            if m.default_step_size is not None and not (
-                    math.isfinite(m.default_step_size) and m.default_step_size > 0.0):
-                raise ExperimentError(f"{where}: component {name}: the FMU's "
-                                      f"DefaultExperiment stepSize {m.default_step_size} is "
-                                      "not a positive number of s; give one (--step-size H)")
         steps = [m.default_step_size for m in models.values() if m.default_step_size]
         h = min(steps) if steps else None
     if h is None:

@@ -313,7 +313,8 @@ def test_a_negative_fmu_default_step_names_the_component(tmp_path, test_fmus):
     text = w.ssd(w.system("top", [w.component("src", "resources/Source.fmu", *SRC)]), stop=1.0)
     ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text,
                                            "resources/Source.fmu": fmu})
-    with pytest.raises(ExperimentError, match=r"component src: the FMU's DefaultExperiment "
-                                              r"stepSize -1.0 is not a positive number"):
+    with pytest.raises(SystemStructureError, match=r"component src: the FMU's "
+                                                   r"DefaultExperiment stepSize -1(\.0)? is not a "
+                                                   r"positive number"):
         run(ssp)
     assert build.live_instance_count() == 0
