@@ -185,3 +185,39 @@ def make_package(tmp_path, test_fmus):
         return sspwriter.write_dir(tmp_path / f"package{counter[0]}", content)
 
     return make
+
+
+TESTFMUS_C = Path(__file__).parent / "testfmus_c"
+
+
+def build_c_fmu(dest: Path) -> Path:
+    """Compile ``testfmus_c/ccounter.c`` against fmpy's FMI 2.0 headers into
+    ``dest/CCounter.fmu``; skips the test when there is no C compiler or platform folder."""
+    import sysconfig
+
+    import fmpy
+
+    cc = shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]) or shutil.which("cc")
+    if cc is None or sys.platform not in ("linux", "darwin"):
+        pytest.skip("no C compiler here for the C test FMU")
+    headers = Path(fmpy.__file__).parent / "c-code"
+    dest.mkdir(parents=True, exist_ok=True)
+    library = dest / "CCounter.so"
+    extra = ["-undefined", "dynamic_lookup"] if sys.platform == "darwin" else []
+    proc = subprocess.run([cc, "-shared", "-fPIC", "-O1", "-Wall", f"-I{headers}",
+                           str(TESTFMUS_C / "ccounter.c"), "-o", str(library), "-lm", *extra],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        pytest.fail(f"cannot compile the C test FMU:\n{proc.stdout}{proc.stderr}")
+    fmu = dest / "CCounter.fmu"
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.write(TESTFMUS_C / "modelDescription.xml", "modelDescription.xml")
+        archive.write(library, f"binaries/{fmpy.platform}/CCounter{suffix}")
+    return fmu
+
+
+@pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory) -> Path:
+    """The C test FMU CCounter (:func:`build_c_fmu`), built once per session."""
+    return build_c_fmu(tmp_path_factory.mktemp("testfmus_c"))

@@ -1,0 +1,109 @@
+"""The orchestrator with an FMU written in C (``testfmus_c/ccounter.c``), as third-party
+FMUs are: parameters of all four types, a real ``fmi2Error`` and ``fmi2Warning`` with
+their log messages, and the FMU's own record of the calls it got, which must follow the
+FMI 2.0 co-simulation state machine and always end with ``fmi2FreeInstance``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sspwriter as w
+
+from orchestrator import build
+from orchestrator.errors import SimulationError
+from orchestrator.record import read_csv
+from orchestrator.run import run
+
+
+def package(tmp_path: Path, test_fmus, c_fmu: Path, *, a: float = 0.0, b: float = 1.5,
+            c_params: tuple = (), gain: bool = False) -> Path:
+    """Source ``src`` (y = a t + b) -> CCounter ``c``.u; with ``gain``, c.y -> Gain ``g``."""
+    trace = tmp_path / "trace.txt"
+    params = [w.parameter("trace", "String", str(trace)), *c_params]
+    elements = [
+        w.component("src", "resources/Source.fmu", w.connector("y", "output"),
+                    params=w.bindings(w.binding(values=w.parameter_set(
+                        w.parameter("a", "Real", a), w.parameter("b", "Real", b))))),
+        w.component("c", "resources/CCounter.fmu", w.connector("u", "input", "Real", "m"),
+                    w.connector("y", "output", "Real", "m"), w.connector("x", "output"),
+                    w.connector("count", "output", "Integer"),
+                    params=w.bindings(w.binding(values=w.parameter_set(*params))))]
+    links = [w.connection("src.y", "c.u")]
+    files = {"resources/Source.fmu": test_fmus["Source"], "resources/CCounter.fmu": c_fmu}
+    if gain:
+        elements.append(w.component("g", "resources/Gain.fmu", w.connector("u", "input"),
+                                    w.connector("y", "output")))
+        links.append(w.connection("c.y", "g.u"))
+        files["resources/Gain.fmu"] = test_fmus["Gain"]
+    units = w.units(("m", {"m": "1"}))
+    files["SystemStructure.ssd"] = w.ssd(w.system("top", elements, links), stop=1.0,
+                                         unit_defs=units)
+    return w.write_ssp(tmp_path / "c.ssp", files)
+
+
+def calls(tmp_path: Path) -> list[str]:
+    return (tmp_path / "trace.txt").read_text().splitlines()
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_parameters_of_every_type_and_the_closed_form(tmp_path, test_fmus, c_fmu, algorithm):
+    ssp = package(tmp_path, test_fmus, c_fmu, gain=True,
+                  c_params=(w.parameter("k", "Real", 3.0), w.parameter("n0", "Integer", 5),
+                            w.parameter("hold", "Boolean", False)))
+    result = run(ssp, step_size=0.1, algorithm=algorithm)
+    k = np.arange(11)
+    np.testing.assert_array_equal(result["c.count"], 5 + k)
+    np.testing.assert_allclose(result["c.y"], 4.5, rtol=1e-15)
+    np.testing.assert_allclose(result["c.x"], 0.15 * k, rtol=1e-13, atol=1e-15)
+    # Gain's k defaults to 1: Gauss-Seidel reads c.y of the same instant, Jacobi too here
+    # since c.y is constant.
+    np.testing.assert_allclose(result["g.y"], 4.5 * 1.0, rtol=1e-15)
+    record = calls(tmp_path)
+    assert [line for line in record if line.startswith("ILLEGAL")] == []
+    assert record[0] == "fmi2Instantiate"
+    assert record[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
+    assert record.count("fmi2DoStep") == 10
+    assert build.live_instance_count() == 0
+
+
+def test_fmi2error_from_a_c_fmu_is_reported_with_its_log_and_the_rows_kept(
+        tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu,
+                  c_params=(w.parameter("fail_time", "Real", 0.5),))
+    out = tmp_path / "out.csv"
+    with pytest.raises(SimulationError) as err:
+        run(ssp, step_size=0.1, output=out, in_memory=False)
+    text = str(err.value)
+    assert "component 'c': fmi2DoStep returned fmi2Error at t = 0.5 s" in text
+    assert "CCounter: step at t = 0.5 refused (fail_time)" in text
+    assert err.value.component == "c" and err.value.time == pytest.approx(0.5)
+    rows = read_csv(out)
+    np.testing.assert_allclose(rows["time"], 0.1 * np.arange(6), atol=1e-15)
+    record = calls(tmp_path)
+    assert [line for line in record if line.startswith("ILLEGAL")] == []
+    # FMI 2.0, 4.2.4: after fmi2Error only fmi2FreeInstance (and the getters) may follow.
+    failed = max(i for i, line in enumerate(record) if line == "fmi2DoStep")
+    assert record[failed + 1].startswith("step 0.5 ")
+    assert [c for c in record[failed + 2:] if not c.startswith("fmi2Get")] == [
+        "fmi2FreeInstance"]
+    assert build.live_instance_count() == 0
+
+
+def test_fmi2error_from_a_setter_names_the_call(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu, a=10.0, b=0.0,
+                  c_params=(w.parameter("u_max", "Real", 2.0),))
+    with pytest.raises(SimulationError, match=r"component 'c': fmi2Set\* returned fmi2Error "
+                                              r"at t = 0.3 s(.|\n)*CCounter: input u = 3 is "
+                                              r"NaN or above u_max"):
+        run(ssp, step_size=0.1)
+    record = calls(tmp_path)
+    assert record[-1] == "fmi2FreeInstance" and not any(r.startswith("ILLEGAL") for r in record)
+
+
+def test_fmi2warning_lets_the_run_go_on(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu, b=-1.0)
+    result = run(ssp, step_size=0.1)
+    np.testing.assert_allclose(result["c.x"][-1], -1.0, rtol=1e-13)
+    assert calls(tmp_path)[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
