@@ -48,8 +48,8 @@ from fmpy.fmi2 import (
 )
 
 from orchestrator.config import SystemConfig
-from orchestrator.errors import SimulationError, SystemStructureError
-from orchestrator.package import Limits, extract_archive
+from orchestrator.errors import PackageError, SimulationError, SystemStructureError
+from orchestrator.package import C_IDENTIFIER, Limits, extract_archive
 
 #: FMI 2.0 status codes (fmi2Functions.h).
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
@@ -461,6 +461,10 @@ def unpacked_fmu(fmu: str | Path, model: ModelInfo) -> Path:
     fmu = Path(fmu)
     if fmu.is_dir():
         return fmu
+    if not C_IDENTIFIER.fullmatch(model.model_identifier or ""):
+        # It names the extraction folder and the library fmpy loads: no path in it.
+        raise PackageError(f"{fmu.name}: modelIdentifier {model.model_identifier!r} is not a "
+                           "C identifier (FMI 2.0, section 2.2.1)")
     digest = hashlib.sha256(fmu.read_bytes()).hexdigest()
     if digest not in _UNPACKED:
         if not _UNPACK_ROOT:

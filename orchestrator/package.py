@@ -15,6 +15,7 @@ package or says why it cannot: no network schemes, no escape from the package.
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
 import zipfile
@@ -26,6 +27,9 @@ from urllib.parse import unquote, urlsplit
 from .errors import PackageError
 
 DEFAULT_SSD = "SystemStructure.ssd"
+#: An FMI 2.0 modelIdentifier: a C name (section 2.2.1). It names an FMU's extraction
+#: folder and the shared library that is loaded, so nothing else may pass.
+C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 @dataclass(frozen=True)

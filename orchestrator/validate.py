@@ -28,7 +28,6 @@ Chains that start at a system connector not fed by any FMU output (e.g. a top-le
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,7 +35,7 @@ from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from .config import ComponentConfig, Connection, Location, SystemConfig, VariableRef
-from .package import Package
+from .package import C_IDENTIFIER, Package
 from .ssd import (
     FMU_TYPE,
     ComponentDef,
@@ -172,9 +171,6 @@ def fmi_type(var: ModelVariable) -> str:
 
 # ----------------------------------------------------------------------------- flatten
 
-_C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
 def _load_component(flat: Flat, comp: FlatComponent) -> None:
     d = comp.definition
     who = f"component {comp.name}"
@@ -214,9 +210,7 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
                                  f"(no <CoSimulation> in its modelDescription.xml)")
         return
     identifier = md.coSimulation.modelIdentifier
-    if not _C_IDENTIFIER.fullmatch(identifier or ""):
-        # FMI 2.0, 2.2.1: the modelIdentifier is a C name; it also names the FMU's
-        # extraction folder and its shared library, so nothing else may pass.
+    if not C_IDENTIFIER.fullmatch(identifier or ""):
         flat.problem(d.location, f"{who}: FMU {d.source!r}: modelIdentifier {identifier!r} "
                                  "is not a C identifier (FMI 2.0, section 2.2.1)")
         return

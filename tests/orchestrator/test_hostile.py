@@ -318,3 +318,16 @@ def test_a_negative_fmu_default_step_names_the_component(tmp_path, test_fmus):
                                                    r"positive number"):
         run(ssp)
     assert build.live_instance_count() == 0
+
+
+def test_unpacking_refuses_a_model_identifier_with_a_path_even_unvalidated(tmp_path,
+                                                                           test_fmus):
+    target = tmp_path / "escaped"
+    fmu = tmp_path / "Source.fmu"
+    fmu.write_bytes(patched_fmu(test_fmus["Source"], lambda md: md.replace(
+        'modelIdentifier="Source"', f'modelIdentifier="../../{target}/pwn"')))
+    model = build.read_model_info(fmu)
+    with pytest.raises(PackageError, match=r"Source.fmu: modelIdentifier '.*pwn' is not a C "
+                                           r"identifier"):
+        build.unpacked_fmu(fmu, model)
+    assert not target.exists()
