@@ -45,6 +45,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
 from pythonfmu import (
+    Boolean,
     Fmi2Causality,
     Fmi2Initial,
     Fmi2Slave,
@@ -184,6 +185,7 @@ class CoopSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.start_time = 0.0
         self.initialized = False
+        self.terminated = False
         self._dirty = True
         self._input_names: list[str] = []
         self._parameter_names: list[str] = []
@@ -195,6 +197,10 @@ class CoopSlave(Fmi2Slave):
         self._real_slots: dict[int, _Slot] = {}
         self._get_plans: dict[tuple[int, ...], tuple | None] = {}
         self._set_plans: dict[tuple[int, ...], tuple | None] = {}
+        # Value references of the fixed parameters by type (filled at the end of
+        # initialization) and, per vr list of set_real, whether it holds a Real one.
+        self._fixed_vrs: dict[type, frozenset[int]] = {}
+        self._set_fixed: dict[tuple[int, ...], bool] = {}
 
     # ------------------------------------------------------------------ declaration
     def _register_real(self, name, size, causality, variability, initial, unit, description,
@@ -448,6 +454,15 @@ class CoopSlave(Fmi2Slave):
             For an output (it has no setter) or a non-Real variable, naming it.
         """
         key = tuple(vrs)
+        if self.initialized:
+            fixed = self._set_fixed.get(key)
+            if fixed is None:
+                fixed = self._set_fixed[key] = not self._fixed_of(Real).isdisjoint(key)
+            if fixed:
+                vrs, values = self._drop_fixed(vrs, values, Real)
+                if not vrs:
+                    return
+                key = tuple(vrs)
         plan = self._set_plans.get(key, _UNSEEN)
         if plan is _UNSEEN:
             for vr in key:
@@ -465,6 +480,63 @@ class CoopSlave(Fmi2Slave):
             else:
                 getattr(self, name)[lo:hi] = values[a:b]
         self._dirty = True
+
+    def _drop_fixed(self, vrs: Sequence[int], values: Sequence,
+                    kind: type) -> tuple[list, list] | None:
+        """After initialization a fixed parameter keeps its value (FMI 2.0, 2.2.7 and the
+        state table of 4.2.4: in stepComplete only inputs and tunable parameters may be
+        set). pythonfmu cannot return fmi2Error, so the write of a fixed parameter is
+        dropped with an fmi2Warning naming it. Returns None when ``vrs`` holds no fixed
+        parameter of type ``kind`` (a pythonfmu variable class), else the value references
+        and values left to write."""
+        fixed = self._fixed_of(kind)
+        hit = {k for k, vr in enumerate(vrs) if vr in fixed}
+        if not hit:
+            return None
+        for k in sorted(hit):
+            self.warn(f"{self.modelName}: parameter {self.vars[vrs[k]].name} is fixed: "
+                      f"setting it to {values[k]!r} after initialization is ignored "
+                      "(FMI 2.0, 4.2.4)")
+        keep = [k for k in range(len(vrs)) if k not in hit]
+        return [vrs[k] for k in keep], [values[k] for k in keep]
+
+    def _fixed_of(self, kind: type) -> frozenset[int]:
+        """Value references of the fixed parameters of type ``kind`` (computed once, when
+        every variable is registered)."""
+        if not self._fixed_vrs:
+            self._fixed_vrs = {k: frozenset(
+                vr for vr, v in self.vars.items()
+                if isinstance(v, k) and v.causality == Fmi2Causality.parameter
+                and v.variability == Fmi2Variability.fixed)
+                for k in (Real, Integer, Boolean, String)}
+        return self._fixed_vrs[kind]
+
+    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
+        """fmi2SetInteger; a fixed parameter keeps its value after initialization."""
+        kept = self._drop_fixed(vrs, values, Integer) if self.initialized else None
+        if kept is not None:
+            vrs, values = kept
+        if vrs:
+            super().set_integer(vrs, values)
+            self._dirty = True
+
+    def set_boolean(self, vrs: Sequence[int], values: Sequence[bool]) -> None:
+        """fmi2SetBoolean; a fixed parameter keeps its value after initialization."""
+        kept = self._drop_fixed(vrs, values, Boolean) if self.initialized else None
+        if kept is not None:
+            vrs, values = kept
+        if vrs:
+            super().set_boolean(vrs, values)
+            self._dirty = True
+
+    def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> None:
+        """fmi2SetString; a fixed parameter keeps its value after initialization."""
+        kept = self._drop_fixed(vrs, values, String) if self.initialized else None
+        if kept is not None:
+            vrs, values = kept
+        if vrs:
+            super().set_string(vrs, values)
+            self._dirty = True
 
     def _compile(self, key: tuple[int, ...], cache: dict, make: Callable) -> tuple | None:
         """Plan of ``key`` by ``make`` cached in ``cache``; None when a vr has no slot."""
@@ -491,6 +563,7 @@ class CoopSlave(Fmi2Slave):
         self.check_parameters()
         self.initialize()
         self.initialized = True
+        self._set_fixed.clear()
         self._dirty = True
 
     def nonfinite_input(self) -> str | None:
@@ -533,8 +606,22 @@ class CoopSlave(Fmi2Slave):
         grid = self.start_time + k * step_size
         return grid if abs(grid - t_end) <= 2.0 * math.ulp(grid) else t_end
 
+    def terminate(self):
+        """fmi2Terminate: no step may follow (FMI 2.0, 4.2.4)."""
+        self.terminated = True
+
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """One communication step (fmi2DoStep): check inputs, :meth:`advance`, mark outputs."""
+        """One communication step (fmi2DoStep): check inputs, :meth:`advance`, mark outputs.
+
+        Refused with fmi2Discard and a message before fmi2ExitInitializationMode and after
+        fmi2Terminate (FMI 2.0, 4.2.4: fmi2DoStep only in stepComplete).
+        """
+        if not self.initialized or self.terminated:
+            when = "after fmi2Terminate" if self.terminated else \
+                "before fmi2ExitInitializationMode"
+            self.error(f"{self.modelName}: fmi2DoStep at t = {current_time} {when} refused "
+                       "(FMI 2.0, 4.2.4)")
+            return False
         bad = self.nonfinite_input()
         if bad is not None:
             self.error(f"{self.modelName}: input {bad} is not finite; step at t = "
@@ -586,7 +673,9 @@ class CoopSlave(Fmi2Slave):
             outputs = SubElement(structure, "Outputs")
             initial = Element("InitialUnknowns")
             for name, deps in self._output_deps.items():
-                dep_idx = [str(index[s]) for d in deps for s in self._scalars[d]]
+                # FMI 2.0, 2.2.8: the indices ordered by magnitude, each once.
+                dep_idx = [str(i) for i in sorted({index[s] for d in deps
+                                                   for s in self._scalars[d]})]
                 for scalar in self._scalars[name]:
                     SubElement(outputs, "Unknown",
                                {"index": str(index[scalar]), "dependencies": " ".join(dep_idx)})

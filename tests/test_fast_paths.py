@@ -209,9 +209,12 @@ def test_get_real_plan_equals_the_per_scalar_getters():
 def test_set_real_runs_and_refusals():
     s, vr = _slave(IRB2000)
     names = ["q_ref[6]", "q_ref[1]", "q_ref[2]", "qd_ref[1]", "T[3]"]
+    T3 = float(s.T[2])
     s.set_real([vr[n] for n in names], [6.0, 1.0, 2.0, -1.0, 0.5])
     assert s.q_ref.tolist() == [1.0, 2.0, 0.0, 0.0, 0.0, 6.0]
-    assert s.qd_ref[0] == -1.0 and s.T[2] == 0.5
+    # T is a fixed parameter: after initialization its write is dropped with a warning.
+    assert s.qd_ref[0] == -1.0 and s.T[2] == T3
+    assert any("parameter T[3] is fixed" in m.msg for m in s.log_queue)
     with pytest.raises(TypeError, match=r"IRB2000: variable q\[1\] .* is an output"):
         s.set_real([vr["q_ref[1]"], vr["q[1]"]], [0.0, 0.0])
 

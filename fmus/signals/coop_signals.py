@@ -26,8 +26,12 @@ class Signals(CoopSlave):
         n = N_CHANNELS
         self.add_string_parameter(
             "kind", "constant", f"Waveform of the channel: one of {', '.join(KINDS)}", size=n)
-        self.add_parameter("offset", 0.0, None, "Value before start / constant value", size=n)
-        self.add_parameter("amplitude", 0.0, None, "Step, pulse or sine amplitude", size=n)
+        # The levels are tunable (settable between steps, e.g. a new F_ref); the timing
+        # and the waveform are fixed.
+        self.add_parameter("offset", 0.0, None, "Value before start / constant value "
+                           "(tunable)", size=n, tunable=True)
+        self.add_parameter("amplitude", 0.0, None, "Step, pulse or sine amplitude (tunable)",
+                           size=n, tunable=True)
         self.add_parameter("start", 0.0, "s", "Time the step, pulse, ramp or sine begins",
                            size=n)
         self.add_parameter("duration", 0.0, "s", "Pulse duration", size=n)

@@ -280,3 +280,49 @@ def test_default_experiment_runs_on_its_own(unzipped, model):
             assert np.max(np.abs(result[f"q_ref[{k}]"] - start[f"q_nom[{k}]"])) < 1e-12, k
             assert start[f"q[{k}]"] == start[f"q_nom[{k}]"]
         assert abs(start["q[5]"]) > 0.1  # away from the wrist singularity
+
+
+ALL_MODELS = [*OWN_MODELS, "DirectForce", "Impedance", "Admittance"]
+
+
+@pytest.mark.parametrize("model", ALL_MODELS)
+def test_output_dependencies_are_ordered_and_unique(fmu_path, model):
+    # FMI 2.0, 2.2.8: "dependencies" lists indices ordered by magnitude.
+    md = read_model_description(str(fmu_path(model)))
+    for unknown in md.outputs:
+        indices = [md.modelVariables.index(v) + 1 for v in unknown.dependencies or []]
+        assert indices == sorted(set(indices)), unknown.variable.name
+
+
+def test_a_fixed_parameter_keeps_its_value_after_initialization(open_fmu):
+    fmu = open_fmu("IRB6").init()
+    before = fmu.get("T[1]")[0]
+    fmu.set({"T[1]": 0.5 * before})
+    assert fmu.get("T[1]")[0] == before
+    assert any(status == 1 and "parameter T[1] is fixed: setting it to" in text
+               for status, text in fmu.messages)
+    fmu.step(0.01)  # and the FMU goes on stepping
+
+
+def test_a_tunable_parameter_takes_effect_between_steps(open_fmu):
+    fmu = open_fmu("Signals").init()
+    fmu.step(0.01)
+    fmu.set({"offset[1]": 2.5})
+    assert fmu.get("y[1]") == [2.5]
+    assert fmu.vars["offset[1]"].variability == "tunable"
+
+
+@pytest.mark.parametrize("model", ["IRB6", "Signals", "Admittance"])
+def test_do_step_outside_step_complete_is_refused(open_fmu, model):
+    early = open_fmu(model, "early")
+    early.fmu.setupExperiment(startTime=0.0)
+    with pytest.raises(FMICallException) as err:
+        early.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    assert err.value.status == 2  # fmi2Discard: pythonfmu cannot return fmi2Error
+    assert any("before fmi2ExitInitializationMode refused" in text
+               for _, text in early.messages)
+    late = open_fmu(model, "late").init()
+    late.fmu.terminate()
+    with pytest.raises(FMICallException):
+        late.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    assert any("after fmi2Terminate refused" in text for _, text in late.messages)

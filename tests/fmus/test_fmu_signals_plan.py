@@ -21,8 +21,12 @@ def test_constant_channel_follows_a_changed_offset_and_a_restored_state():
     state = slave._get_fmu_state()
     assert slave.do_step(0.0, 0.25)
     assert slave.get_real(y) == [1.5, 0.5, 0.0, 0.0, 0.0, 0.0]  # ramp 2/s over 0.25 s
-    slave.set_real([vr(slave, "offset[1]")], [-3.0])  # the plan must not hide the change
+    slave.set_real([vr(slave, "offset[1]")], [-3.0])  # tunable: the plan must not hide it
     assert slave.get_real(y)[0] == -3.0
+    slave.set_real([vr(slave, "slope[2]"), vr(slave, "offset[2]")], [9.0, 1.0])
+    assert slave.get_real(y)[1] == 1.5  # slope is fixed: kept at 2/s; offset[2] = 1 taken
+    assert any("parameter slope[2] is fixed: setting it to 9.0 after initialization is "
+               "ignored" in m.msg for m in slave.log_queue)
     slave._set_fmu_state(state)
     assert slave.get_real(y) == [1.5, 0.0, 0.0, 0.0, 0.0, 0.0]
 
