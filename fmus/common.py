@@ -22,6 +22,10 @@ vector), with a unit and a description. The base class then provides:
   ``fmi2Discard`` and an error message naming the input (one plain-float sum over all
   inputs per step; the culprit is searched only when it is not finite); so is a step whose
   :meth:`CoopSlave.advance` raises :class:`robotics.errors.RoboticsError`;
+* the FMI 2.0 call rules pythonfmu leaves to the slave (4.2.4): ``fmi2DoStep`` before
+  ``fmi2ExitInitializationMode`` or after ``fmi2Terminate`` is refused (``fmi2Discard``
+  and a message), and a fixed parameter set after initialization keeps its value (the
+  write is dropped with an ``fmi2Warning`` naming it; tunable parameters are taken);
 * complete state save/restore (``fmi2GetFMUstate``/``fmi2SetFMUstate``): every
   parameter, input, output and every attribute declared with :meth:`CoopSlave.add_state`
   (integrators, random generators, memories) is deep-copied;
@@ -511,32 +515,26 @@ class CoopSlave(Fmi2Slave):
                 for k in (Real, Integer, Boolean, String)}
         return self._fixed_vrs[kind]
 
-    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
-        """fmi2SetInteger; a fixed parameter keeps its value after initialization."""
-        kept = self._drop_fixed(vrs, values, Integer) if self.initialized else None
+    def _set_checked(self, kind: type, setter: Callable, vrs, values) -> None:
+        """pythonfmu's ``setter`` for what :meth:`_drop_fixed` leaves; outputs go stale."""
+        kept = self._drop_fixed(vrs, values, kind) if self.initialized else None
         if kept is not None:
             vrs, values = kept
         if vrs:
-            super().set_integer(vrs, values)
+            setter(vrs, values)
             self._dirty = True
+
+    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
+        """fmi2SetInteger; a fixed parameter keeps its value after initialization."""
+        self._set_checked(Integer, super().set_integer, vrs, values)
 
     def set_boolean(self, vrs: Sequence[int], values: Sequence[bool]) -> None:
         """fmi2SetBoolean; a fixed parameter keeps its value after initialization."""
-        kept = self._drop_fixed(vrs, values, Boolean) if self.initialized else None
-        if kept is not None:
-            vrs, values = kept
-        if vrs:
-            super().set_boolean(vrs, values)
-            self._dirty = True
+        self._set_checked(Boolean, super().set_boolean, vrs, values)
 
     def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> None:
         """fmi2SetString; a fixed parameter keeps its value after initialization."""
-        kept = self._drop_fixed(vrs, values, String) if self.initialized else None
-        if kept is not None:
-            vrs, values = kept
-        if vrs:
-            super().set_string(vrs, values)
-            self._dirty = True
+        self._set_checked(String, super().set_string, vrs, values)
 
     def _compile(self, key: tuple[int, ...], cache: dict, make: Callable) -> tuple | None:
         """Plan of ``key`` by ``make`` cached in ``cache``; None when a vr has no slot."""
