@@ -90,13 +90,13 @@ def test_non_numeric_step_size_annotation_is_named(tmp_path, test_fmus, step):
     (dict(start_time=float("nan")), "start time must be a finite number"),
     (dict(start_time=-1e308, stop_time=1e308), "steps, more than"),
     (dict(step_size=1e-300), "steps, more than"),
+    (dict(stop_time=1.0, step_size=0.5 / MAX_STEPS), "steps, more than"),
 ])
 def test_experiment_overrides_that_make_no_sense(tmp_path, test_fmus, kwargs, message):
     ssp = source_package(tmp_path, test_fmus)
     with pytest.raises(ExperimentError, match=message):
         run(ssp, **kwargs)
     assert build.live_instance_count() == 0
-    assert MAX_STEPS == 10 ** 10
 
 
 def test_cli_reports_a_non_finite_stop_time_without_traceback(tmp_path, test_fmus):
