@@ -25,7 +25,8 @@ vector), with a unit and a description. The base class then provides:
 * the FMI 2.0 call rules pythonfmu leaves to the slave (4.2.4): ``fmi2DoStep`` before
   ``fmi2ExitInitializationMode`` or after ``fmi2Terminate`` is refused (``fmi2Discard``
   and a message), and a fixed parameter set after initialization keeps its value (the
-  write is dropped with an ``fmi2Warning`` naming it; tunable parameters are taken);
+  write is dropped and logged as an ``fmi2Warning`` naming it; tunable parameters are
+  taken, unless not finite);
 * complete state save/restore (``fmi2GetFMUstate``/``fmi2SetFMUstate``): every
   parameter, input, output and every attribute declared with :meth:`CoopSlave.add_state`
   (integrators, random generators, memories) is deep-copied;
@@ -201,9 +202,11 @@ class CoopSlave(Fmi2Slave):
         self._real_slots: dict[int, _Slot] = {}
         self._get_plans: dict[tuple[int, ...], tuple | None] = {}
         self._set_plans: dict[tuple[int, ...], tuple | None] = {}
-        # Value references of the fixed parameters by type (filled at the end of
-        # initialization) and, per vr list of set_real, whether it holds a Real one.
+        # Value references of the fixed parameters by type and of the Real parameters
+        # (computed when first needed) and, per vr list of set_real, whether it holds a
+        # Real parameter (checked after initialization, see _drop_fixed).
         self._fixed_vrs: dict[type, frozenset[int]] = {}
+        self._real_parameters: frozenset[int] | None = None
         self._set_fixed: dict[tuple[int, ...], bool] = {}
 
     # ------------------------------------------------------------------ declaration
@@ -461,12 +464,14 @@ class CoopSlave(Fmi2Slave):
         if self.initialized:
             fixed = self._set_fixed.get(key)
             if fixed is None:
-                fixed = self._set_fixed[key] = not self._fixed_of(Real).isdisjoint(key)
+                fixed = self._set_fixed[key] = not self._guarded_reals().isdisjoint(key)
             if fixed:
-                vrs, values = self._drop_fixed(vrs, values, Real)
-                if not vrs:
-                    return
-                key = tuple(vrs)
+                kept = self._drop_fixed(vrs, values, Real)
+                if kept is not None:
+                    vrs, values = kept
+                    if not vrs:
+                        return
+                    key = tuple(vrs)
         plan = self._set_plans.get(key, _UNSEEN)
         if plan is _UNSEEN:
             for vr in key:
@@ -490,17 +495,26 @@ class CoopSlave(Fmi2Slave):
         """After initialization a fixed parameter keeps its value (FMI 2.0, 2.2.7 and the
         state table of 4.2.4: in stepComplete only inputs and tunable parameters may be
         set). pythonfmu cannot return fmi2Error, so the write of a fixed parameter is
-        dropped with an fmi2Warning naming it. Returns None when ``vrs`` holds no fixed
-        parameter of type ``kind`` (a pythonfmu variable class), else the value references
-        and values left to write."""
+        dropped and logged as an fmi2Warning naming it (the call returns fmi2OK); so is a
+        non-finite value of a tunable Real parameter, logged as an error. Returns None when
+        nothing is dropped from ``vrs`` (of type ``kind``, a pythonfmu variable class),
+        else the value references and values left to write."""
         fixed = self._fixed_of(kind)
         hit = {k for k, vr in enumerate(vrs) if vr in fixed}
-        if not hit:
-            return None
         for k in sorted(hit):
             self.warn(f"{self.modelName}: parameter {self.vars[vrs[k]].name} is fixed: "
                       f"setting it to {values[k]!r} after initialization is ignored "
                       "(FMI 2.0, 4.2.4)")
+        if kind is Real:  # a tunable Real parameter must stay finite (check_parameters)
+            tunable = self._guarded_reals() - fixed
+            for k, vr in enumerate(vrs):
+                if vr in tunable and not math.isfinite(values[k]):
+                    self.error(f"{self.modelName}: parameter {self.vars[vr].name} = "
+                               f"{values[k]} is not finite: ignored, the value stays "
+                               f"{self.vars[vr].getter()}")
+                    hit.add(k)
+        if not hit:
+            return None
         keep = [k for k in range(len(vrs)) if k not in hit]
         return [vrs[k] for k in keep], [values[k] for k in keep]
 
@@ -514,6 +528,15 @@ class CoopSlave(Fmi2Slave):
                 and v.variability == Fmi2Variability.fixed)
                 for k in (Real, Integer, Boolean, String)}
         return self._fixed_vrs[kind]
+
+    def _guarded_reals(self) -> frozenset[int]:
+        """Value references of the Real parameters (fixed and tunable): the ones
+        :meth:`set_real` checks after initialization."""
+        if self._real_parameters is None:
+            self._real_parameters = frozenset(
+                vr for vr, v in self.vars.items()
+                if isinstance(v, Real) and v.causality == Fmi2Causality.parameter)
+        return self._real_parameters
 
     def _set_checked(self, kind: type, setter: Callable, vrs, values) -> None:
         """pythonfmu's ``setter`` for what :meth:`_drop_fixed` leaves; outputs go stale."""

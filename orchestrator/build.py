@@ -57,9 +57,12 @@ FMI2_FATAL = 4
 
 #: Largest total uncompressed size of one FMU archive (zip-bomb guard), bytes.
 MAX_FMU_UNPACKED_BYTES = 2 * 1024**3
-#: Zip-bomb limits of an FMU's extraction: those of a package, at most
-#: :data:`MAX_FMU_UNPACKED_BYTES` unpacked.
-FMU_LIMITS = Limits(max_total_size=MAX_FMU_UNPACKED_BYTES)
+#: Zip-bomb limits of an FMU's extraction: at most :data:`MAX_FMU_UNPACKED_BYTES` unpacked
+#: (counted while decompressing), 100 000 entries, and the compression-ratio check only
+#: for entries over 64 MiB (an FMU may well carry a few MiB of a table that compresses
+#: 500 to 1).
+FMU_LIMITS = Limits(max_entries=100_000, max_entry_size=MAX_FMU_UNPACKED_BYTES,
+                    max_total_size=MAX_FMU_UNPACKED_BYTES, ratio_threshold=64 * 2**20)
 
 #: Log messages kept per instance (the oldest are dropped).
 MAX_LOG_MESSAGES = 1000

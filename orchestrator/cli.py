@@ -143,17 +143,15 @@ def _run(args: argparse.Namespace) -> int:
 def _stop_on_signals():
     """SIGINT and SIGTERM end a run cleanly: the first asks the master to stop
     (:func:`orchestrator.master.request_stop`: the rows so far are written, every FMU is
-    freed, the exit status is 130 or 143), a second SIGINT interrupts at once."""
+    freed, the exit status is 130 or 143); from then on that signal has its default
+    action again, so a second one ends a run stuck in an FMU call at once."""
     from orchestrator.master import clear_stop_request, request_stop
 
     def handler(signum, frame):
-        name = signal.Signals(signum).name
-        if signum == signal.SIGINT and "SIGINT" in _requested:
-            raise KeyboardInterrupt
-        _requested.append(name)
-        request_stop(name)
+        signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT
+                      else signal.SIG_DFL)
+        request_stop(signal.Signals(signum).name)
 
-    _requested: list[str] = []
     clear_stop_request()
     previous = {}
     if threading.current_thread() is threading.main_thread():
@@ -163,7 +161,8 @@ def _stop_on_signals():
         yield
     finally:
         for sig, old in previous.items():
-            signal.signal(sig, old)
+            if old is not None:  # None: a handler not installed from Python
+                signal.signal(sig, old)
         clear_stop_request()
 
 

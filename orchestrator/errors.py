@@ -49,6 +49,6 @@ class Interrupted(SimulationError):
     """The run was stopped on request (:func:`orchestrator.master.request_stop`, which the
     command line calls on SIGINT and SIGTERM); ``reason`` names the signal."""
 
-    def __init__(self, message: str, reason: str):
+    def __init__(self, message: str, reason: str = ""):
         super().__init__(message)
         self.reason = reason

@@ -25,9 +25,10 @@ from .ssd import read_ssd
 from .validate import build_config, connections, flatten, parameter_routes
 
 
-def _experiment(doc, flat, problems: list[str]) -> Experiment:
+def _experiment(doc, flat) -> Experiment:
     """The SSD's experiment; without an SSD step size, the smallest FMU DefaultExperiment
-    stepSize (one that is no positive number is a problem naming the component)."""
+    stepSize that is a positive number of s (an FMU's other values are passed over: an
+    explicit step size may still be given)."""
     exp = doc.experiment
     step = exp.step_size
     if step is None:
@@ -36,12 +37,8 @@ def _experiment(doc, flat, problems: list[str]) -> Experiment:
             de = comp.md.defaultExperiment if comp.md is not None else None
             if de is not None and de.stepSize is not None:
                 value = float(de.stepSize)
-                if not (math.isfinite(value) and value > 0.0):
-                    problems.append(f"{comp.definition.location}: component {comp.name}: "
-                                    f"the FMU's DefaultExperiment stepSize {de.stepSize} is "
-                                    "not a positive number of s (give the SSD a step size)")
-                    continue
-                steps.append(value)
+                if math.isfinite(value) and value > 0.0:
+                    steps.append(value)
         step = min(steps) if steps else None
     start = exp.start_time if exp.start_time is not None else 0.0
     return Experiment(start, exp.stop_time, step)
@@ -89,11 +86,10 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
     conns = connections(flat)
     routes = parameter_routes(flat)
     values, param_problems = resolve_parameters(flat)
-    experiment_problems: list[str] = []
-    experiment = _experiment(doc, flat, experiment_problems)
-    problems = _problems(flat, routes + param_problems + experiment_problems)
+    problems = _problems(flat, routes + param_problems)
     if problems:
         raise SystemStructureError(problems, f"{package.source} ({path.name})")
+    experiment = _experiment(doc, flat)
     return build_config(flat, conns, values, experiment)
 
 

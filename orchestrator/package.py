@@ -209,7 +209,8 @@ def open_package(path: str | os.PathLike, workdir: str | os.PathLike | None = No
 
 
 def _ssd_files(root: Path) -> list[str]:
-    return sorted(p.name for p in root.iterdir() if p.is_file() and p.suffix == ".ssd")
+    return sorted(p.name for p in root.iterdir()
+                  if p.is_file() and p.suffix.lower() == ".ssd")
 
 
 def check_entry_name(name: str) -> PurePosixPath:

@@ -30,6 +30,7 @@ variable's unit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from fmpy.model_description import ModelVariable
@@ -289,6 +290,13 @@ def resolve_parameters(flat: Flat) -> tuple[dict[str, dict[str, Value]], list[st
     return values, problems
 
 
+def _same(a: Value, b: Value) -> bool:
+    """Equal values; Reals within rounding (a value converted from mm and one given in m)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0)
+    return a == b
+
+
 def _alias_conflicts(flat: Flat, assignments: dict[tuple[str, str], _Assignment]) -> list[str]:
     """Two variables of one FMU with the same type and valueReference are aliases (FMI 2.0,
     2.2.7): they hold one value, so bindings giving them different values contradict each
@@ -299,8 +307,9 @@ def _alias_conflicts(flat: Flat, assignments: dict[tuple[str, str], _Assignment]
         variable = flat.components[comp].variables.get(var)
         if variable is None:
             continue
-        key = (comp, variable.type, variable.valueReference)
-        if key in seen and seen[key][1].value != a.value:
+        kind = "Integer" if variable.type == "Enumeration" else variable.type
+        key = (comp, kind, variable.valueReference)
+        if key in seen and not _same(seen[key][1].value, a.value):
             other, first = seen[key]
             problems.append(f"{a.location}: {comp}.{var} = {a.value!r} contradicts "
                             f"{comp}.{other} = {first.value!r} ({first.location}): both are "

@@ -99,6 +99,11 @@ def serve(path, width, block):
 
 
 if __name__ == "__main__":
+    # Ctrl-C reaches the whole process group: the master decides when to stop, and this
+    # writer ends when its input does, having written every row it was given.
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]))
 """
 _WRITER: dict = {"__name__": "orchestrator_csv_writer"}

@@ -71,7 +71,9 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                               "stopTime; give one (--stop-time T, in s)")
     h = step_size if step_size is not None else config.experiment.step_size
     if h is None and models:
-        steps = [m.default_step_size for m in models.values() if m.default_step_size]
+        steps = [m.default_step_size for m in models.values()
+                 if m.default_step_size is not None and math.isfinite(m.default_step_size)
+                 and m.default_step_size > 0.0]
         h = min(steps) if steps else None
     if h is None:
         raise ExperimentError(f"{where}: no step size: neither the SSD nor any FMU "

@@ -310,6 +310,10 @@ def test_a_tunable_parameter_takes_effect_between_steps(open_fmu):
     fmu.set({"offset[1]": 2.5})
     assert fmu.get("y[1]") == [2.5]
     assert fmu.vars["offset[1]"].variability == "tunable"
+    fmu.set({"offset[1]": float("nan")})  # refused: it stays finite, as at initialization
+    assert fmu.get("y[1]", "offset[1]") == [2.5, 2.5]
+    assert any(status == 3 and "parameter offset[1] = nan is not finite" in text
+               for status, text in fmu.messages)
 
 
 @pytest.mark.parametrize("model", ["IRB6", "Signals", "Admittance"])

@@ -107,3 +107,31 @@ def test_fmi2warning_lets_the_run_go_on(tmp_path, test_fmus, c_fmu):
     result = run(ssp, step_size=0.1)
     np.testing.assert_allclose(result["c.x"][-1], -1.0, rtol=1e-13)
     assert calls(tmp_path)[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
+
+
+def test_the_c_fmu_flags_calls_the_state_machine_forbids(tmp_path, c_fmu):
+    # Its record is what the tests above rely on: a fixed parameter set after
+    # initialization, a calculated output set at all and a step before initialization
+    # are all flagged ILLEGAL.
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(c_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(c_fmu), str(tmp_path / "x")),
+                    modelIdentifier="CCounter", instanceName="self_test")
+    fmu.instantiate()
+    fmu.setString([vr["trace"]], [str(tmp_path / "trace.txt")])
+    with pytest.raises(FMICallException):
+        fmu.doStep(0.0, 0.1)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    for call in (lambda: fmu.setReal([vr["k"]], [5.0]), lambda: fmu.setReal([vr["y"]], [1.0])):
+        with pytest.raises(FMICallException):
+            call()
+    fmu.freeInstance()
+    illegal = [line for line in calls(tmp_path) if line.startswith("ILLEGAL")]
+    assert len(illegal) == 3, illegal
+    assert "ILLEGAL fmi2SetReal of valueReference 0" in illegal[1]

@@ -204,7 +204,8 @@ def test_unit_with_a_bad_factor_in_an_fmu_is_named(tmp_path, test_fmus, factor):
 
 
 def test_a_zip_bomb_inside_an_fmu_is_refused(tmp_path, test_fmus):
-    fmu = patched_fmu(test_fmus["Source"], add={"documentation/zeros.bin": bytes(8 << 20)})
+    # Over 64 MiB at a ratio over 200 (a few MiB of a table that compresses well pass).
+    fmu = patched_fmu(test_fmus["Source"], add={"documentation/zeros.bin": bytes(80 << 20)})
     ssp = source_package(tmp_path, test_fmus, fmu=fmu)
     with pytest.raises(PackageError, match=r"entry 'documentation/zeros.bin' has compression "
                                            r"ratio \d+, over the limit"):
@@ -252,6 +253,37 @@ def test_entries_that_cannot_be_extracted_are_named(tmp_path, kind, message):
 
 # ----------------------------------------------------------------------------- output
 
+def test_a_file_size_limit_met_while_writing_keeps_the_rows_before(tmp_path, test_fmus):
+    # In a child process with the in-process CSV writer and RLIMIT_FSIZE set once the
+    # results file is open (the FMUs are extracted by then; Python ignores SIGXFSZ, so the
+    # writes fail with EFBIG).
+    ssp = source_package(tmp_path, test_fmus, stop="100", step="1e-3")
+    out = tmp_path / "o.csv"
+    script = (
+        "import resource, sys\n"
+        "import orchestrator.record as record\n"
+        "record.PROCESS_MIN_VALUES = 1 << 62\n"
+        "start = record.CsvObserver.start\n"
+        "def limited(self, *args):\n"
+        "    start(self, *args)\n"
+        "    resource.setrlimit(resource.RLIMIT_FSIZE, (20000, 20000))\n"
+        "record.CsvObserver.start = limited\n"
+        "from orchestrator.run import run\n"
+        "from orchestrator.errors import SspError\n"
+        "try:\n"
+        f"    run({str(ssp)!r}, output={str(out)!r}, in_memory=False)\n"
+        "except SspError as exc:\n"
+        "    print(exc)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "writing the results file" in proc.stdout and "failed after" in proc.stdout
+    assert "File too large" in proc.stdout
+    lines = out.read_text().splitlines()
+    assert lines[0] == "time,src.y" and len(lines) > 100
+    assert out.stat().st_size <= 20000
+
+
 def test_a_full_disk_is_an_error_naming_the_results_file(tmp_path, test_fmus):
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full here")
@@ -261,17 +293,24 @@ def test_a_full_disk_is_an_error_naming_the_results_file(tmp_path, test_fmus):
     assert build.live_instance_count() == 0
 
 
-@pytest.mark.parametrize("sig,status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_ends_the_run_cleanly(tmp_path, test_fmus, sig, status):
+@pytest.mark.parametrize("sig,status,group", [(signal.SIGTERM, 143, False),
+                                              (signal.SIGINT, 130, False),
+                                              (signal.SIGINT, 130, True)])
+def test_a_signal_ends_the_run_cleanly(tmp_path, test_fmus, sig, status, group):
+    # group: Ctrl-C in a terminal signals the whole process group, the CSV writer
+    # process too (a long run like this one streams through it).
     ssp = source_package(tmp_path, test_fmus, stop="1e6", step="1e-3")
     out = tmp_path / "o.csv"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(ssp), "-o",
                              str(out), "--no-progress"], cwd=REPO, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, start_new_session=group)
     deadline = time.monotonic() + 60
     while (not out.exists() or out.stat().st_size < 20000) and time.monotonic() < deadline:
         time.sleep(0.05)
-    proc.send_signal(sig)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == status, err
     assert f"interrupted: run stopped ({signal.Signals(sig).name}) at t = " in err
@@ -304,7 +343,7 @@ def test_an_ssd_syntax_error_names_the_package_too(tmp_path, test_fmus):
         load(ssp)
 
 
-def test_a_negative_fmu_default_step_names_the_component(tmp_path, test_fmus):
+def test_a_negative_fmu_default_step_is_passed_over(tmp_path, test_fmus):
     def edit(md: str) -> str:  # DefaultExperiment stands just before ModelVariables
         md = re.sub(r"<DefaultExperiment[^>]*/>", "", md)
         return md.replace("<ModelVariables>",
@@ -313,11 +352,17 @@ def test_a_negative_fmu_default_step_names_the_component(tmp_path, test_fmus):
     text = w.ssd(w.system("top", [w.component("src", "resources/Source.fmu", *SRC)]), stop=1.0)
     ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text,
                                            "resources/Source.fmu": fmu})
-    with pytest.raises(SystemStructureError, match=r"component src: the FMU's "
-                                                   r"DefaultExperiment stepSize -1(\.0)? is not a "
-                                                   r"positive number"):
+    with pytest.raises(ExperimentError, match=r"no step size: neither the SSD nor any FMU"):
         run(ssp)
+    assert len(run(ssp, step_size=0.5)) == 3  # an explicit step size still runs it
     assert build.live_instance_count() == 0
+
+
+def test_a_well_compressed_table_in_an_fmu_is_no_bomb(tmp_path, test_fmus):
+    table = ("0.0,1.0\n" * 300_000).encode()  # 2.4 MB, compresses about 500 to 1
+    fmu = patched_fmu(test_fmus["Source"], add={"resources/table.csv": table})
+    ssp = source_package(tmp_path, test_fmus, fmu=fmu)
+    assert len(run(ssp)) == 11
 
 
 def test_unpacking_refuses_a_model_identifier_with_a_path_even_unvalidated(tmp_path,
@@ -331,3 +376,19 @@ def test_unpacking_refuses_a_model_identifier_with_a_path_even_unvalidated(tmp_p
                                            r"identifier"):
         build.unpacked_fmu(fmu, model)
     assert not target.exists()
+
+
+def test_a_package_opened_by_an_upper_case_ssd_file(tmp_path, test_fmus):
+    folder = w.write_dir(tmp_path / "pkg", {
+        "Model.SSD": w.ssd(w.system("m", [w.component("src", "resources/Source.fmu", *SRC)]),
+                           stop=0.2),
+        "resources/Source.fmu": test_fmus["Source"]})
+    assert run(folder / "Model.SSD", step_size=0.1).dtype.names == ("time", "src.y")
+
+
+def test_aliased_parameters_equal_within_rounding_are_accepted(tmp_path, test_fmus):
+    fmu = patched_fmu(test_fmus["Source"], lambda md: md.replace(
+        'name="b" valueReference="1"', 'name="b" valueReference="0"'))
+    params = w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("a", "Real", 0.001 * 9), w.parameter("b", "Real", 0.009))))
+    load(source_package(tmp_path, test_fmus, fmu=fmu, params=params)).close()

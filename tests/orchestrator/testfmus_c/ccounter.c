@@ -174,6 +174,22 @@ fmi2Status fmi2Reset(fmi2Component c_) {
 
 #define GET_STATES (S(INITIALIZATION) | S(STEP_COMPLETE) | S(TERMINATED) | S(ERROR))
 #define SET_STATES (S(INSTANTIATED) | S(INITIALIZATION) | S(STEP_COMPLETE))
+#define BEFORE_STEPPING (S(INSTANTIATED) | S(INITIALIZATION))
+
+/* Which states a variable may be set in (FMI 2.0, 4.2.4): inputs while set calls are
+ * allowed at all; fixed parameters and outputs with initial="exact" (x, count) only
+ * before fmi2ExitInitializationMode; calculated outputs (y, b_out) never. */
+static unsigned set_states(char kind, fmi2ValueReference vr) {
+    if ((kind == 'r' && vr == R_U) || (kind == 'b' && vr == B_IN)) return SET_STATES;
+    if ((kind == 'r' && vr == R_Y) || (kind == 'b' && vr == B_OUT)) return 0;
+    return BEFORE_STEPPING;
+}
+
+static int settable(Instance *c, const char *fn, char kind, fmi2ValueReference vr) {
+    if (set_states(kind, vr) & (1u << c->state)) return 1;
+    note(c, "ILLEGAL %s of valueReference %u in state %d", fn, (unsigned)vr, (int)c->state);
+    return 0;
+}
 
 static int bad_vr(Instance *c, const char *fn, fmi2ValueReference vr, size_t n) {
     if (vr < n) return 0;
@@ -232,6 +248,7 @@ fmi2Status fmi2SetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t n
     fmi2Status status = fmi2OK;
     for (size_t k = 0; k < n; k++) {
         if (bad_vr(c, "fmi2SetReal", vr[k], N_REAL)) return fmi2Error;
+        if (!settable(c, "fmi2SetReal", 'r', vr[k])) return fmi2Error;
         if (vr[k] == R_U && (isnan(v[k]) || v[k] > c->r[R_U_MAX])) {
             char msg[128];
             snprintf(msg, sizeof msg, "CCounter: input u = %g is NaN or above u_max", v[k]);
@@ -253,6 +270,7 @@ fmi2Status fmi2SetInteger(fmi2Component c_, const fmi2ValueReference vr[], size_
     if (!allowed(c, "fmi2SetInteger", SET_STATES)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         if (bad_vr(c, "fmi2SetInteger", vr[k], N_INTEGER)) return fmi2Error;
+        if (!settable(c, "fmi2SetInteger", 'i', vr[k])) return fmi2Error;
         c->i[vr[k]] = v[k];
     }
     return fmi2OK;
@@ -263,6 +281,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c_, const fmi2ValueReference vr[], size_
     if (!allowed(c, "fmi2SetBoolean", SET_STATES)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         if (bad_vr(c, "fmi2SetBoolean", vr[k], N_BOOLEAN)) return fmi2Error;
+        if (!settable(c, "fmi2SetBoolean", 'b', vr[k])) return fmi2Error;
         c->b[vr[k]] = v[k];
     }
     return fmi2OK;
@@ -273,6 +292,7 @@ fmi2Status fmi2SetString(fmi2Component c_, const fmi2ValueReference vr[], size_t
     if (!allowed(c, "fmi2SetString", SET_STATES)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         if (bad_vr(c, "fmi2SetString", vr[k], N_STRING)) return fmi2Error;
+        if (!settable(c, "fmi2SetString", 's', vr[k])) return fmi2Error;
         snprintf(c->trace, sizeof c->trace, "%s", v[k] ? v[k] : "");
     }
     return fmi2OK;
