@@ -2,7 +2,7 @@
 
 Exit codes: 0 success; 1 an error of the package, the system structure, the
 experiment or the simulation (one message on stderr, no traceback); 2 bad usage
-(argparse); 130 interrupted.
+(argparse); 130 or 143 stopped by SIGINT or SIGTERM.
 """
 
 from __future__ import annotations
@@ -50,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "co-simulation FMUs. Running a Python (pythonfmu) FMU runs its code "
                     "in this process: only run packages you trust.",
         epilog="exit codes: 0 success, 1 error (package, structure, experiment, "
-               "simulation), 2 bad usage, 130 interrupted")
+               "simulation), 2 bad usage, 130 or 143 stopped by SIGINT or SIGTERM "
+               "(the rows so far are kept)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def package_args(sub: argparse.ArgumentParser) -> None:
