@@ -207,7 +207,7 @@ class CoopSlave(Fmi2Slave):
         # Real parameter (checked after initialization, see _drop_fixed).
         self._fixed_vrs: dict[type, frozenset[int]] = {}
         self._real_parameters: frozenset[int] | None = None
-        self._set_fixed: dict[tuple[int, ...], bool] = {}
+        self._set_guarded: dict[tuple[int, ...], bool] = {}
 
     # ------------------------------------------------------------------ declaration
     def _register_real(self, name, size, causality, variability, initial, unit, description,
@@ -462,10 +462,10 @@ class CoopSlave(Fmi2Slave):
         """
         key = tuple(vrs)
         if self.initialized:
-            fixed = self._set_fixed.get(key)
-            if fixed is None:
-                fixed = self._set_fixed[key] = not self._guarded_reals().isdisjoint(key)
-            if fixed:
+            guarded = self._set_guarded.get(key)
+            if guarded is None:
+                guarded = self._set_guarded[key] = not self._guarded_reals().isdisjoint(key)
+            if guarded:
                 kept = self._drop_fixed(vrs, values, Real)
                 if kept is not None:
                     vrs, values = kept
@@ -584,7 +584,7 @@ class CoopSlave(Fmi2Slave):
         self.check_parameters()
         self.initialize()
         self.initialized = True
-        self._set_fixed.clear()
+        self._set_guarded.clear()
         self._dirty = True
 
     def nonfinite_input(self) -> str | None:

@@ -154,6 +154,13 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
     shutil.move(tmp, fmu)
 
 
+@pytest.fixture
+def patch_md():
+    """:func:`patch_model_description`, as a fixture: importing it ``from conftest`` picks
+    up another folder's conftest when pytest is given several test folders."""
+    return patch_model_description
+
+
 @pytest.fixture(scope="session")
 def test_fmus(tmp_path_factory) -> dict[str, Path]:
     """Name -> path of every FMU of :data:`TEST_FMUS`, built once per session.

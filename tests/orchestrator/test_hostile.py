@@ -26,17 +26,18 @@ REPO = Path(__file__).resolve().parents[2]
 SRC = [w.connector("y", "output")]
 
 
-def source_package(tmp_path: Path, test_fmus, *, stop="1.0", step="0.1", extra_ssd="",
+def source_package(tmp_path: Path, test_fmus, *, start="0", stop="1.0", step="0.1",
                    fmu: bytes | Path | None = None, elements: list[str] | None = None,
                    name: str = "p.ssp", params: str = "") -> Path:
-    """A package of one Source FMU ``src`` (``y = a + b t``)."""
+    """A package of one Source FMU ``src`` (``y = a t + b + c sin(w t)``); the experiment's
+    ``start``, ``stop`` and ``step`` are written as given."""
     comps = elements if elements is not None else [
         w.component("src", "resources/Source.fmu", *SRC, params=params)]
     text = w.ssd(w.system("top", comps)).replace(
         "</ssd:SystemStructureDescription>",
-        f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"><ssd:Annotations>'
+        f'<ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"><ssd:Annotations>'
         f'<ssc:Annotation type="org.example"><x:M xmlns:x="urn:x" stepSize="{step}"/>'
-        f"</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>{extra_ssd}"
+        "</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>"
         "</ssd:SystemStructureDescription>")
     files = {"SystemStructure.ssd": text,
              "resources/Source.fmu": fmu if fmu is not None else test_fmus["Source"]}
@@ -62,14 +63,7 @@ def patched_fmu(fmu: Path, edit=None, add: dict[str, bytes] | None = None) -> by
 @pytest.mark.parametrize("attr,value", [("stopTime", "INF"), ("stopTime", "NaN"),
                                         ("startTime", "-INF")])
 def test_non_finite_default_experiment_is_named(tmp_path, test_fmus, attr, value):
-    ssp = source_package(tmp_path, test_fmus)
-    text = zipfile.ZipFile(ssp).read("SystemStructure.ssd").decode()
-    text = text.replace('startTime="0" stopTime="1.0"',
-                        'startTime="0" stopTime="1.0"'.replace(
-                            f'{attr}="{"0" if attr == "startTime" else "1.0"}"',
-                            f'{attr}="{value}"'))
-    bad = w.write_ssp(tmp_path / "bad.ssp", {"SystemStructure.ssd": text,
-                                             "resources/Source.fmu": test_fmus["Source"]})
+    bad = source_package(tmp_path, test_fmus, **{attr.removesuffix("Time"): value})
     with pytest.raises(SystemStructureError,
                        match=rf"SystemStructure.ssd:\d+ <DefaultExperiment>: {attr} = "
                              rf"'{value}' is not a finite number"):

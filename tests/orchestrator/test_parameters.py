@@ -9,7 +9,6 @@ import shutil
 
 import pytest
 import sspwriter as w
-from conftest import patch_model_description
 
 from orchestrator.errors import SystemStructureError
 from orchestrator.loader import load
@@ -118,10 +117,10 @@ UNITS = w.units(("m", {"m": 1}), ("mm", {"m": 1, "factor": 0.001}), ("s", {"s": 
 
 
 @pytest.fixture
-def gain_in_m(test_fmus, tmp_path):
+def gain_in_m(test_fmus, tmp_path, patch_md):
     path = tmp_path / "GainM.fmu"
     shutil.copy(test_fmus["Gain"], path)
-    patch_model_description(path, units={"k": "m"})
+    patch_md(path, units={"k": "m"})
     return path
 
 

@@ -6,7 +6,6 @@ import shutil
 
 import pytest
 import sspwriter as w
-from conftest import patch_model_description
 
 from orchestrator.errors import SystemStructureError
 from orchestrator.loader import info, load
@@ -123,10 +122,11 @@ def test_input_with_two_sources(make_package):
     ]
 
 
-def test_fmu_missing_without_cosimulation_and_wrong_type(make_package, test_fmus, tmp_path):
+def test_fmu_missing_without_cosimulation_and_wrong_type(patch_md, make_package, test_fmus,
+                                                         tmp_path):
     no_cs = tmp_path / "NoCS.fmu"
     shutil.copy(test_fmus["Gain"], no_cs)
-    patch_model_description(no_cs, remove_cosimulation=True)
+    patch_md(no_cs, remove_cosimulation=True)
     text = w.ssd(w.system("root", [
         w.component("missing", R + "Missing.fmu"),
         w.component("me", R + "NoCS.fmu"),
@@ -173,10 +173,10 @@ def test_suppress_unit_conversion(make_package):
     assert (c.factor, c.offset) == (3.0, 0.0)
 
 
-def test_fmu_units_apply_when_connectors_declare_none(make_package, test_fmus, tmp_path):
+def test_fmu_units_apply_when_connectors_declare_none(patch_md, make_package, test_fmus, tmp_path):
     mm = tmp_path / "GainMM.fmu"
     shutil.copy(test_fmus["Gain"], mm)
-    patch_model_description(mm, units={"y": "mm", "u": "mm"})
+    patch_md(mm, units={"y": "mm", "u": "mm"})
     text = w.ssd(w.system("root", [
         w.component("a", R + "GainMM.fmu", w.connector("y", "output")),
         gain("b", unit="m")], [w.connection("a.y", "b.u")]), unit_defs=UNITS)
@@ -295,12 +295,13 @@ def test_cycle_through_system_connectors_is_reported(make_package):
         f"system connectors"]
 
 
-def test_step_size_falls_back_to_the_smallest_fmu_default(make_package, test_fmus, tmp_path):
+def test_step_size_falls_back_to_the_smallest_fmu_default(patch_md, make_package, test_fmus,
+                                                          tmp_path):
     files = {}
     for name, step in (("Fast", "0.002"), ("Slow", "0.05")):
         path = tmp_path / f"{name}.fmu"
         shutil.copy(test_fmus["Gain"], path)
-        patch_model_description(path, default_experiment={"stepSize": step})
+        patch_md(path, default_experiment={"stepSize": step})
         files[R + f"{name}.fmu"] = path
     text = w.ssd(w.system("root", [w.component("a", R + "Slow.fmu"),
                                    w.component("b", R + "Fast.fmu")]), stop=1.0)
