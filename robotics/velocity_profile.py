@@ -46,10 +46,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from robotics.errors import RoboticsError
+
+# scipy is imported by the two LP solvers, not with this module: the IRB6 and Trajectory
+# FMUs import it (through robotics.trajectory) only to read the table, and scipy in an FMU's
+# process costs import time and can crash a C host when pythonfmu finalizes the embedded
+# interpreter at exit (scipy's _uarray frees an object still in use; fmus/README.md).
 
 __all__ = [
     "ProfileError",
@@ -376,6 +379,9 @@ def profile_optimal(samples: PathSamples, limits: Limits = THESIS_LIMITS) -> Vel
             coef_prev = -d1 * k + np.where(at_cur, 0.0, d2)
             coef_cur = d1 * k + np.where(at_cur, d2, 0.0)
             add(coef_prev, coef_cur, lim["qdd_min"][s, j], lim["qdd_max"][s, j])
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+
     A = sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, N)
     )
@@ -556,6 +562,8 @@ def _speed_cap(samples: PathSamples, lim: dict[str, np.ndarray]) -> np.ndarray:
 
 def _receding_pass(samples: PathSamples, lim, bmax: np.ndarray, n: int, name: str) -> np.ndarray:
     """One pass of linearprog5 from sample 0 (at rest) to the end; returns ``b``."""
+    from scipy.optimize import linprog
+
     N = samples.l.size
     dl = samples.dl
     b = np.zeros(N)
