@@ -42,6 +42,18 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
+def _assignment(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return name.strip(), value
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    """``--parameter-set`` and ``--set`` as keyword arguments of run/load/info."""
+    return {"parameter_sets": args.parameter_sets, "parameters": dict(args.overrides)}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``orchestrator`` command."""
     parser = argparse.ArgumentParser(
@@ -59,6 +71,17 @@ def build_parser() -> argparse.ArgumentParser:
                          help="SSP package: a .ssp archive or an unpacked package folder")
         sub.add_argument("--ssd", metavar="NAME", default=None,
                          help="SSD file inside the package (default: SystemStructure.ssd)")
+        sub.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
+                         dest="parameter_sets",
+                         help="an .ssv file (outside the package) whose values override "
+                              "the package's parameter bindings; names relative to the "
+                              "top-level system, e.g. 'controller.K_f[1]'; repeatable, "
+                              "later files win")
+        sub.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                         dest="overrides", type=_assignment,
+                         help="override one parameter or input start value, after the "
+                              "--parameter-set files: 'controller.K_f[1]=0.002', in the FMU "
+                              "variable's unit (see `info`); repeatable")
 
     run = commands.add_parser(
         "run", help="simulate a package and write the results CSV",
@@ -131,7 +154,8 @@ def _run(args: argparse.Namespace) -> int:
         with _stop_on_signals():
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
-                output=args.output, record=args.record, in_memory=False, progress=progress)
+                output=args.output, record=args.record, in_memory=False, progress=progress,
+                **_overrides(args))
     finally:
         if bar is not None:
             bar.close()
@@ -173,7 +197,7 @@ def _validate(args: argparse.Namespace) -> int:
     from orchestrator.master import Master
     from orchestrator.run import _Described
 
-    config = load(args.file, args.ssd)
+    config = load(args.file, args.ssd, **_overrides(args))
     try:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         master = Master(config, _Described(models), loop=args.loop)
@@ -191,7 +215,7 @@ def _validate(args: argparse.Namespace) -> int:
 def _info(args: argparse.Namespace) -> int:
     from orchestrator.loader import format_info, info
 
-    print(format_info(info(args.file, args.ssd)))
+    print(format_info(info(args.file, args.ssd, **_overrides(args))))
     return 0
 
 

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 from .config import Experiment, SystemConfig
 from .errors import SystemStructureError
 from .package import Limits, Package, open_package
-from .parameters import resolve_parameters
-from .ssd import read_ssd
+from .parameters import override_set, resolve_parameters
+from .ssd import ParameterSet, read_ssd, read_ssv
 from .validate import build_config, connections, flatten, parameter_routes
 
 
@@ -55,7 +57,31 @@ def _problems(flat, extra: list[str]) -> list[str]:
     return result
 
 
-def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
+def read_overrides(parameter_sets: Sequence[str | os.PathLike] = (),
+                   parameters: Mapping[str, object] | None = None) -> list[ParameterSet]:
+    """The user's parameter overrides (:mod:`orchestrator.parameters`): each ``.ssv`` file
+    read and schema-checked (named as given), then the single ``parameters`` values.
+
+    Raises
+    ------
+    SystemStructureError
+        With every problem of every file.
+    """
+    sets, problems = [], []
+    for file in parameter_sets:
+        try:
+            sets.append(read_ssv(Path(file), os.fspath(file)))
+        except SystemStructureError as exc:
+            problems.extend(exc.problems)
+    if problems:
+        raise SystemStructureError(problems, "parameter overrides")
+    if parameters:
+        sets.append(override_set(dict(parameters)))
+    return sets
+
+
+def load_package(package: Package, ssd: str | None = None,
+                 overrides: Sequence[ParameterSet] = ()) -> SystemConfig:
     """Parse and validate one SSD of an already opened package.
 
     Parameters
@@ -64,6 +90,9 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
         The opened package; the caller keeps it open while the config is used.
     ssd : str, optional
         SSD file name at the package root; ``SystemStructure.ssd`` by default.
+    overrides : sequence of ParameterSet
+        The user's parameter overrides (:func:`read_overrides`), above every binding
+        of the package.
 
     Returns
     -------
@@ -85,7 +114,7 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
     flat = flatten(doc, package)
     conns = connections(flat)
     routes = parameter_routes(flat)
-    values, param_problems = resolve_parameters(flat)
+    values, param_problems = resolve_parameters(flat, list(overrides))
     problems = _problems(flat, routes + param_problems)
     if problems:
         raise SystemStructureError(problems, f"{package.source} ({path.name})")
@@ -95,7 +124,8 @@ def load_package(package: Package, ssd: str | None = None) -> SystemConfig:
 
 def load(path: str | os.PathLike, ssd: str | None = None,
          workdir: str | os.PathLike | None = None, limits: Limits | None = None,
-         ) -> SystemConfig:
+         parameter_sets: Sequence[str | os.PathLike] = (),
+         parameters: Mapping[str, object] | None = None) -> SystemConfig:
     """Open, parse and validate an SSP package.
 
     Parameters
@@ -108,6 +138,13 @@ def load(path: str | os.PathLike, ssd: str | None = None,
         Folder to extract an archive into (the caller owns and removes it).
     limits : Limits, optional
         Zip-bomb limits of the extraction.
+    parameter_sets : sequence of path
+        ``.ssv`` files outside the package whose values override the package's
+        bindings, later files over earlier ones; names relative to the top-level
+        system (``controller.K_f[1]``).
+    parameters : mapping of str to value, optional
+        Single values overriding everything else, ``{"controller.K_f[1]": 0.002}``, in
+        the FMU variable's unit (text is read as the variable's type).
 
     Returns
     -------
@@ -123,9 +160,10 @@ def load(path: str | os.PathLike, ssd: str | None = None,
     SystemStructureError
         Every problem of the system structure, together.
     """
+    overrides = read_overrides(parameter_sets, parameters)
     package = open_package(path, workdir=workdir, limits=limits)
     try:
-        config = load_package(package, ssd)
+        config = load_package(package, ssd, overrides)
     except BaseException:
         package.close()
         raise
@@ -133,7 +171,9 @@ def load(path: str | os.PathLike, ssd: str | None = None,
     return config
 
 
-def info(path: str | os.PathLike, ssd: str | None = None) -> dict:
+def info(path: str | os.PathLike, ssd: str | None = None,
+         parameter_sets: Sequence[str | os.PathLike] = (),
+         parameters: Mapping[str, object] | None = None) -> dict:
     """Describe a package for ``orchestrator info``: SSDs, components, connections,
     parameters and experiment of the selected SSD.
 
@@ -141,7 +181,7 @@ def info(path: str | os.PathLike, ssd: str | None = None) -> dict:
     ----------
     path : str or PathLike
         As for :func:`load`.
-    ssd : str, optional
+    ssd, parameter_sets, parameters
         As for :func:`load`.
 
     Returns
@@ -156,8 +196,9 @@ def info(path: str | os.PathLike, ssd: str | None = None) -> dict:
     PackageError, SystemStructureError
         As for :func:`load`.
     """
+    overrides = read_overrides(parameter_sets, parameters)
     with open_package(path) as package:
-        config = load_package(package, ssd)
+        config = load_package(package, ssd, overrides)
         components = {
             name: {"fmu": c.fmu.relative_to(package.root).as_posix(),
                    "parameters": dict(c.parameters)}

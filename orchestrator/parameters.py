@@ -26,6 +26,13 @@ Values are typed for the FMU variable: Real -> float, Integer and Enumeration ->
 (an SSV Enumeration names the item; the FMU's enumeration type gives its value),
 Boolean -> bool, String -> str. A Real value with a unit is converted to the FMU
 variable's unit.
+
+Overrides (``orchestrator run --parameter-set FILE.ssv --set NAME=VALUE``): parameter sets
+given by the user, outside the package, are applied as bindings of the top-level system
+that rank above every binding of the package, later ones over earlier ones: first the
+``.ssv`` files in order, then the single values of :func:`override_set`. Their names
+are relative to the top-level system (``controller.K_f[1]``, ``sub.gain.k``), and they
+are checked exactly like the package's bindings.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ from .ssd import (
     MappingEntry,
     ParameterBindingDef,
     ParameterSet,
+    ParameterValue,
     SystemDef,
     ValueMap,
     read_ssm,
@@ -153,8 +161,12 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
 def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Value,
              pv_type: str, unit: str | None, pset: ParameterSet, suppress: bool,
              ) -> Value:
-    """Type ``pv_value`` for ``var`` and convert its unit; raises ValueError with a reason."""
+    """Type ``pv_value`` for ``var`` and convert its unit; raises ValueError with a reason.
+
+    ``pv_type`` None: a value of :func:`override_set`, typed here for ``var``."""
     target = fmi_type(var)
+    if pv_type is None:
+        pv_type, pv_value = _coerce(target, pv_value)
     if target == "Enumeration" and pv_type in ("Enumeration", "Integer"):
         if isinstance(pv_value, int) and not isinstance(pv_value, bool):
             return pv_value
@@ -188,10 +200,56 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
     return value
 
 
+def _coerce(target: str, value: object) -> tuple[str, Value]:
+    """An override's value (a Python value, or text from the command line) as a value of
+    FMI type ``target``: ``(type, value)``; raises ValueError with a reason."""
+    text = value.strip() if isinstance(value, str) else None
+    if target == "String":
+        return target, str(value)
+    if target == "Boolean":
+        if isinstance(value, bool):
+            return target, value
+        if text is not None and text.lower() in ("true", "false", "1", "0"):
+            return target, text.lower() in ("true", "1")
+        raise ValueError(f"{value!r} is not a Boolean (true, false, 1 or 0)")
+    if isinstance(value, bool):
+        raise ValueError(f"a Boolean value for a {target} variable")
+    if target == "Real":
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{value!r} is not a number (Real variable)") from None
+        if not math.isfinite(number):
+            raise ValueError(f"{value!r} is not a finite number")
+        return target, number
+    if isinstance(value, int):
+        return target, value
+    if isinstance(value, float) and value.is_integer():
+        return target, int(value)
+    try:
+        return target, int(text) if text is not None else int(value)
+    except (TypeError, ValueError):
+        if target == "Enumeration" and text:
+            return target, text  # an item name, looked up by _convert
+        raise ValueError(f"{value!r} is not an integer ({target} variable)") from None
+
+
+def override_set(values: dict[str, object]) -> ParameterSet:
+    """A parameter set of single values, ``{"controller.K_f[1]": 0.002, ...}``: names
+    relative to the top-level system, values typed for the FMU variable they reach
+    (text as on the command line, or Python values), in the variable's own unit."""
+    params = []
+    for name, value in values.items():
+        shown = value if isinstance(value, str) else repr(value)
+        params.append(ParameterValue(name, None, value, None,
+                                     Location(f"override {name}={shown}")))
+    return ParameterSet(params, {}, Location("overrides"))
+
+
 def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int,
           assignments: dict[tuple[str, str], _Assignment], counter: list[int],
-          problems: list[str]) -> None:
-    for binding in element.bindings:
+          problems: list[str], bindings: list[ParameterBindingDef] | None = None) -> None:
+    for binding in element.bindings if bindings is None else bindings:
         pset, mapping = _load(flat, binding, problems)
         if pset is None:
             continue
@@ -265,13 +323,17 @@ def _walk(flat: Flat, system: SystemDef, path: tuple, depth: int,
             _bind(flat, element, child, depth + 1, assignments, counter, problems)
 
 
-def resolve_parameters(flat: Flat) -> tuple[dict[str, dict[str, Value]], list[str]]:
+def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
+                       ) -> tuple[dict[str, dict[str, Value]], list[str]]:
     """Final parameter values of every component, by the SSP precedence rules.
 
     Parameters
     ----------
     flat : Flat
         The flattened system (components with model descriptions).
+    overrides : list of ParameterSet
+        The user's parameter sets, above every binding of the package, later over
+        earlier (module docstring).
 
     Returns
     -------
@@ -282,7 +344,12 @@ def resolve_parameters(flat: Flat) -> tuple[dict[str, dict[str, Value]], list[st
     """
     assignments: dict[tuple[str, str], _Assignment] = {}
     problems: list[str] = []
-    _walk(flat, flat.doc.system, (), 0, assignments, [0], problems)
+    counter = [0]
+    _walk(flat, flat.doc.system, (), 0, assignments, counter, problems)
+    top = flat.doc.system
+    for pset in overrides:
+        binding = ParameterBindingDef("", None, "SSD", pset, None, None, pset.location)
+        _bind(flat, top, (), -1, assignments, counter, problems, [binding])
     values: dict[str, dict[str, Value]] = {}
     for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
         values.setdefault(comp, {})[var] = a.value

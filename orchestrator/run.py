@@ -180,7 +180,9 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         output: str | Path | None = None, record: Sequence[str] | None = None, *,
         start_time: float | None = None, loop: str = "error", in_memory: bool = True,
         progress: Callable[[int, int], None] | None = None, logging_on: bool = True,
-        release_gil: bool = False, tolerance: float = 1e-10) -> np.ndarray | None:
+        release_gil: bool = False, tolerance: float = 1e-10,
+        parameter_sets: Sequence[str | Path] = (),
+        parameters: Mapping[str, object] | None = None) -> np.ndarray | None:
     """Load, validate, build and run an SSP package.
 
     Parameters
@@ -209,6 +211,9 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         Release the GIL around the FMI calls (see :mod:`orchestrator.build`).
     tolerance : float
         Relative tolerance of fixed-point iterations.
+    parameter_sets, parameters
+        Parameter overrides, above every binding of the package: ``.ssv`` files, then
+        single values ``{"controller.K_f[1]": 0.002}`` (see :func:`orchestrator.loader.load`).
 
     Returns
     -------
@@ -224,7 +229,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     """
     from orchestrator.loader import load
 
-    config = load(path, ssd)
+    config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
     try:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         resolve_experiment(config, start_time, stop_time, step_size, models)

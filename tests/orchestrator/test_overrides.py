@@ -1,0 +1,153 @@
+"""Parameter overrides from outside the package (``--parameter-set FILE.ssv``, ``--set
+NAME=VALUE``, ``run(..., parameter_sets=, parameters=)``): they rank above every binding
+of the package, later over earlier, are typed and unit-converted for the FMU variable, and
+every bad one is named before any FMU is instantiated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sspwriter as w
+
+from orchestrator import build
+from orchestrator.cli import main
+from orchestrator.errors import SystemStructureError
+from orchestrator.loader import info
+from orchestrator.record import read_csv
+from orchestrator.run import run
+
+MS = w.units(("ms", {"s": "1", "factor": "0.001"}))
+
+
+def package(tmp_path, test_fmus, c_fmu):
+    """src (y = a t + b; a = 1, b = 0.5 inline) -> sub.g (k = 2 inline) -> t.r_in (Typed);
+    c (CCounter) with k = 3 from ``resources/c.ssv``."""
+    src = w.component("src", "resources/Source.fmu", w.connector("y", "output"),
+                      params=w.bindings(w.binding(values=w.parameter_set(
+                          w.parameter("a", "Real", 1.0), w.parameter("b", "Real", 0.5)))))
+    gain = w.component("g", "resources/Gain.fmu", w.connector("u", "input"),
+                       w.connector("y", "output"),
+                       params=w.bindings(w.binding(values=w.parameter_set(
+                           w.parameter("k", "Real", 2.0)))))
+    sub = w.system("sub", [gain], [w.connection("in", "g.u"), w.connection("g.y", "out")],
+                   system_connectors=[w.connector("in", "input"), w.connector("out", "output")])
+    typed = w.component("t", "resources/Typed.fmu", w.connector("r_in", "input"),
+                        w.connector("r_out", "output"), w.connector("i_out", "output", "Integer"),
+                        w.connector("b_out", "output", "Boolean"))
+    c = w.component("c", "resources/CCounter.fmu", w.connector("count", "output", "Integer"),
+                    params=w.bindings(w.binding(source="resources/c.ssv")))
+    links = [w.connection("src.y", "sub.in"), w.connection("sub.out", "t.r_in")]
+    files = {
+        "SystemStructure.ssd": w.ssd(w.system("top", [src, sub, typed, c], links),
+                                     stop=0.2, step_annotation=0.1),
+        "resources/c.ssv": w.parameter_set(w.parameter("k", "Real", 3.0), root=True),
+        "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"],
+        "resources/Typed.fmu": test_fmus["Typed"], "resources/CCounter.fmu": c_fmu}
+    return w.write_ssp(tmp_path / "p.ssp", files)
+
+
+def ssv(tmp_path, name, *params, unit_defs=""):
+    path = tmp_path / name
+    path.write_text(w.parameter_set(*params, unit_defs=unit_defs, root=True), encoding="utf-8")
+    return path
+
+
+def test_overrides_rank_above_the_package_later_over_earlier(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    first = ssv(tmp_path, "first.ssv", w.parameter("src.a", "Real", 10.0),
+                w.parameter("src.b", "Real", 7.0), w.parameter("c.k", "Real", 4.0))
+    second = ssv(tmp_path, "second.ssv", w.parameter("src.b", "Real", 8.0))
+    result = run(ssp, parameter_sets=[first, second], parameters={"sub.g.k": "5"})
+    t = result["time"]
+    y = 10.0 * t + 8.0  # a from first, b from second (later file wins over earlier)
+    np.testing.assert_allclose(result["src.y"], y, rtol=1e-15)
+    # sub.g.k = 5 (a --set value, nested name) on the Jacobi-delayed input.
+    np.testing.assert_allclose(result["sub.g.y"][1:], 5.0 * y[:-1], rtol=1e-15)
+    params = info(ssp, parameter_sets=[first, second])["components"]
+    assert params["c"]["parameters"]["k"] == 4.0  # over resources/c.ssv's 3
+    assert params["sub.g"]["parameters"]["k"] == 2.0  # untouched without the --set
+    assert info(ssp, parameters={"src.b": 1.0}, parameter_sets=[first]
+                )["components"]["src"]["parameters"]["b"] == 1.0  # --set over files
+
+
+def test_override_values_are_converted_to_the_fmu_unit(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    file = ssv(tmp_path, "u.ssv", w.parameter("c.fail_time", "Real", 250.0, unit="ms"),
+               unit_defs=MS)
+    values = info(ssp, parameter_sets=[file])["components"]["c"]["parameters"]
+    assert values["fail_time"] == pytest.approx(0.25, rel=1e-15)  # ms -> the FMU's s
+
+
+@pytest.mark.parametrize("value,expected", [
+    ({"t.offset": "4", "t.invert": "true", "t.gain": "-2.5"}, (4, True, -2.5)),
+    ({"t.offset": 4, "t.invert": True, "t.gain": 3}, (4, True, 3.0)),
+    ({"t.offset": 6.0, "t.invert": "0", "t.gain": 1e-3}, (6, False, 1e-3)),
+])
+def test_set_values_are_typed_for_the_variable(tmp_path, test_fmus, c_fmu, value, expected):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    result = run(ssp, parameters=value)
+    offset, invert, gain = expected
+    assert (result["t.i_out"] == offset).all()  # i_in 0 + offset
+    assert (result["t.b_out"] == float(invert)).all()  # b_in false xor invert
+    np.testing.assert_allclose(result["t.r_out"][2:], gain * result["sub.g.y"][1:-1],
+                               rtol=1e-15)
+    got = info(ssp, parameters=value)["components"]["t"]["parameters"]
+    assert type(got["offset"]) is int and type(got["invert"]) is bool
+    assert type(got["gain"]) is float
+
+
+def test_every_bad_override_is_named_before_anything_is_instantiated(tmp_path, test_fmus,
+                                                                    c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    bad_unit = ssv(tmp_path, "bad.ssv", w.parameter("c.fail_time", "Real", 2.0, unit="kg"))
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp, parameter_sets=[bad_unit], parameters={
+            "t.gain": "fast", "t.offset": "2.5", "t.invert": "yes", "nowhere.x": 1,
+            "src.y": 1.0, "src.nothing": 2.0, "t.offset ": True})
+    text = str(caught.value)
+    for expected in [
+        "override t.gain=fast: t.gain: 'fast' is not a number (Real variable)",
+        "override t.offset=2.5: t.offset: '2.5' is not an integer (Integer variable)",
+        "override t.invert=yes: t.invert: 'yes' is not a Boolean (true, false, 1 or 0)",
+        "override nowhere.x=1: parameter 'nowhere.x' bound at 'top': no element or "
+        "system connector of that name",
+        "override src.y=1.0: src.y: parameter binding to a 'output' variable",
+        "override src.nothing=2.0: src.nothing: parameter binding to an unknown FMU variable",
+        "override t.offset =True: t.offset : parameter binding to an unknown FMU variable",
+        "bad.ssv:",
+    ]:
+        assert expected in text, text
+    assert "unit 'kg' is not defined" in text
+    assert build.live_instance_count() == 0
+
+
+def test_unreadable_or_invalid_parameter_set_files_are_named(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    broken = tmp_path / "broken.ssv"
+    broken.write_text("<ssv:ParameterSet", encoding="utf-8")
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp, parameter_sets=[tmp_path / "missing.ssv", broken, tmp_path])
+    text = str(caught.value)
+    assert "missing.ssv: cannot read the file (No such file or directory)" in text
+    assert "broken.ssv:1: not well-formed XML" in text
+    assert f"{tmp_path}: cannot read the file (Is a directory)" in text
+
+
+def test_command_line_set_and_parameter_set(tmp_path, test_fmus, c_fmu, capsys):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    file = ssv(tmp_path, "a.ssv", w.parameter("src.a", "Real", 2.0))
+    out = tmp_path / "out.csv"
+    code = main(["run", str(ssp), "-q", "--no-progress", "-o", str(out),
+                 "--parameter-set", str(file), "--set", "src.b=-1", "--set", "t.offset=9"])
+    assert code == 0, capsys.readouterr().err
+    result = read_csv(out)
+    np.testing.assert_allclose(result["src.y"], 2.0 * result["time"] - 1.0, rtol=1e-15)
+    assert (result["t.i_out"] == 9).all()
+    assert main(["validate", str(ssp), "--set", "t.offset=x"]) == 1
+    assert "override t.offset=x: t.offset: 'x' is not an integer" in capsys.readouterr().err
+    assert main(["info", str(ssp), "--set", "src.b=4"]) == 0
+    assert "    b = 4.0" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", str(ssp), "--set", "src.b"])
+    assert exit_.value.code == 2
+    assert "expected NAME=VALUE, got 'src.b'" in capsys.readouterr().err
