@@ -42,7 +42,8 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
-def _assignment(text: str) -> tuple[str, str]:
+def assignment(text: str) -> tuple[str, str]:
+    """argparse type of ``--set NAME=VALUE``: ``(name, value text)``."""
     name, sep, value = text.partition("=")
     if not sep or not name.strip():
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
@@ -78,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
                               "top-level system, e.g. 'controller.K_f[1]'; repeatable, "
                               "later files win")
         sub.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                         dest="overrides", type=_assignment,
+                         dest="overrides", type=assignment,
                          help="override one parameter or input start value, after the "
                               "--parameter-set files: 'controller.K_f[1]=0.002', in the FMU "
                               "variable's unit (see `info`); repeatable")

@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+from orchestrator.cli import assignment
 from orchestrator.errors import SspError
 from scenarios import experiments as ex
 from scenarios import sspfiles
@@ -25,13 +26,16 @@ from scenarios.summary import write_summary
 
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
-            algorithm: str = "jacobi"):
-    """Run one experiment through the orchestrator; write its CSV and plot. Returns the result."""
+            algorithm: str = "jacobi", overrides: dict | None = None):
+    """Run one experiment through the orchestrator; write its CSV and plot. Returns the result.
+
+    ``overrides``: ``parameter_sets`` and ``parameters`` of :func:`orchestrator.run.run`."""
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
     t0 = time.perf_counter()
-    result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm)
+    result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm,
+                 **(overrides or {}))
     wall = time.perf_counter() - t0
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
     plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse)
@@ -58,7 +62,17 @@ def main(argv: list[str] | None = None) -> int:
                     help="master algorithm (default: jacobi)")
     ap.add_argument("--no-animation", action="store_true",
                     help="demo: skip the 3D animation")
+    ap.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
+                    dest="parameter_sets",
+                    help="an .ssv file overriding the package's parameters in every run "
+                         "(as `orchestrator run --parameter-set`); repeatable")
+    ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                    dest="overrides", type=assignment,
+                    help="override one parameter in every run, e.g. 'contact.K[3]=8000' "
+                         "(FMU unit; as `orchestrator run --set`); repeatable. The summary's "
+                         "F_ref errors still use each experiment's own F_ref")
     args = ap.parse_args(argv)
+    overrides = {"parameter_sets": args.parameter_sets, "parameters": dict(args.overrides)}
     try:
         if args.command == "pack":
             out = args.out if args.out != Path("results") else Path("build/ssp")
@@ -70,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         if args.command == "demo":
             exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
-            run_one(args.ssp, exp, args.out, args.step_size, args.algorithm)
+            run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides)
             print(f"results: {args.out / (exp.name + '.csv')}")
             print(f"plot:    {args.out / (exp.name + '.png')}")
             if not args.no_animation:
@@ -89,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: `run` needs experiment names (known: {known})", file=sys.stderr)
                 return 2
             chosen = [ex.experiment(n) for n in args.names]
-        results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm)
-                   for e in chosen}
+        results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
+                                   overrides) for e in chosen}
         if args.command == "all":
             print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
         return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 from lxml import etree
@@ -146,3 +147,21 @@ def test_experiment_titles_say_the_scheme_reference_and_pulse_in_words():
     assert "F_ref = (1, 2, 3) N, (200, 100, 50) N.mm" in experiment(
         "direct_force_fref_const").title
     assert not experiment("direct_force_fref_varying").pulse
+
+
+def test_scenarios_run_with_an_overridden_beam_stiffness(ssp_package, tmp_path, capsys):
+    from orchestrator.record import read_csv
+    from scenarios.__main__ import main
+
+    out = tmp_path / "out"
+    # Twice the beam's 4 N/mm (thesis 5.6) in z, in the FMU's N/m.
+    assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(out),
+                 "--set", "contact.K[3]=8000"]) == 0, capsys.readouterr().err
+    result = read_csv(out / "position_fref0.csv")
+    np.testing.assert_allclose(result["contact.F_contact[3]"], 8000.0 * result["contact.dX[3]"],
+                               rtol=1e-12, atol=1e-12)
+    assert np.abs(result["contact.F_contact[3]"]).max() > 1.0  # the beam is loaded
+    assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(out),
+                 "--set", "contact.K[9]=1"]) == 2
+    assert "override contact.K[9]=1: contact.K[9]: parameter binding to an unknown FMU " \
+           "variable" in capsys.readouterr().err
