@@ -63,7 +63,8 @@ from pythonfmu.enums import Fmi2Status
 
 from robotics.errors import RoboticsError
 
-__all__ = ["CoopSlave", "UNITS", "UnitReal", "InvalidParameterError"]
+__all__ = ["CoopSlave", "UNITS", "UnitReal", "InvalidParameterError", "WRENCH_UNITS",
+           "POSE_UNITS"]
 
 #: SI base-unit exponents of every unit used on an FMU interface (FMI 2.0 ``BaseUnit``).
 UNITS: dict[str, dict[str, int]] = {
@@ -86,6 +87,12 @@ UNITS: dict[str, dict[str, int]] = {
     "rad/(N.m)": {"kg": -1, "m": -2, "s": 2, "rad": 1},
     "m/s2": {"m": 1, "s": -2},
 }
+
+
+#: Element units of a 6-vector wrench (force, torque) and of a pose or pose change
+#: (translation, rotation), for :meth:`CoopSlave.set_units`.
+WRENCH_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
+POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
 
 class InvalidParameterError(ValueError):
@@ -231,6 +238,18 @@ class CoopSlave(Fmi2Slave):
         self._scalars[name] = names
         self._get_plans.clear()
         self._set_plans.clear()
+
+    def set_units(self, name: str, units: Sequence[str]) -> None:
+        """Give each element ``name[k]`` of a declared vector its own unit (a vector of
+        mixed quantities: a wrench in N and N.m, a pose change in m and rad)."""
+        names = self._scalars[name]
+        if len(units) != len(names):
+            raise ValueError(f"variable {name}: {len(units)} units for {len(names)} elements")
+        by_name = {v.name: v for v in self.vars.values()}
+        for scalar, unit in zip(names, units, strict=True):
+            if unit not in UNITS:
+                raise ValueError(f"variable {scalar}: unit {unit!r} is not in fmus.common.UNITS")
+            by_name[scalar].unit = unit
 
     def _array_getter(self, name: str, size: int | None, refresh: bool):
         def getter_of(k):

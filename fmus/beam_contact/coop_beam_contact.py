@@ -10,7 +10,7 @@ import math
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import CoopSlave, InvalidParameterError
+from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError
 from robotics import irb6, irb2000, wrench
 from robotics.cell import BEAM_LENGTH, GRASP_ROTATION, IRB2000_BASE_POSITION, IRB2000_BASE_YAW
 from robotics.errors import RoboticsError
@@ -65,9 +65,11 @@ class BeamContact(CoopSlave):
         self.add_parameter("offsets", wrench.SENSOR_OFFSETS, None,
                            "JR3 offsets, N and N.m (thesis 5.2: [39.3229 -39.6195 0] N, "
                            "[6318.82 4388.85 -443.42] N.mm)", size=6)
+        self.set_units("offsets", WRENCH_UNITS)
         self.add_parameter("noise_std", NOISE_STD_DEFAULT, None,
                            "Noise standard deviation per channel, N and N.m (thesis: none "
                            "given)", size=6)
+        self.set_units("noise_std", WRENCH_UNITS)
         self.add_integer_parameter("seed", 2005, "Seed of the sensor noise generator")
         self.add_parameter("force_range", wrench.JR3_FORCE_RANGE, "N",
                            "JR3 force range (thesis 1.2.3: 400 N)")
@@ -82,15 +84,19 @@ class BeamContact(CoopSlave):
         self.add_input("F_dist", 0.0, None,
                        "Disturbance wrench added to the contact wrench, contact frame, "
                        "N and N.m", size=6)
+        self.set_units("F_dist", WRENCH_UNITS)
         poses = ("p6", "quat6", "p2000", "quat2000")
         self.add_output("F_sensor", None, "JR3 reading, sensor frame, N and N.m", size=6,
                         depends_on=poses + ("F_dist",))
+        self.set_units("F_sensor", WRENCH_UNITS)
         self.add_output("F_contact", None,
                         "Wrench on the gripper, contact (TCP) frame, N and N.m", size=6,
                         depends_on=poses + ("F_dist",))
+        self.set_units("F_contact", WRENCH_UNITS)
         self.add_output("dX", None,
                         "Beam-end displacement from the TCP, TCP frame, m and rad", size=6,
                         depends_on=poses)
+        self.set_units("dX", POSE_UNITS)
         self.rng = np.random.default_rng(self.seed)
         self.noise = np.zeros(6)
         self.dX_prev = np.zeros(6)

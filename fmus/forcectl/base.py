@@ -23,7 +23,7 @@ import math
 import numpy as np
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Variability
 
-from fmus.common import CoopSlave, InvalidParameterError
+from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError
 from robotics import irb2000
 from robotics.errors import RoboticsError
 from robotics.forcectl import (
@@ -38,12 +38,8 @@ from robotics.forcectl import (
 from robotics.trajectory import load_table
 from robotics.wrench import EE_COG, EE_MASS, SENSOR_OFFSETS, gravity_wrench_sensor_floats
 
-__all__ = ["ForceControllerBase", "WRENCH_UNITS", "DEFAULT_EXPERIMENT"]
+__all__ = ["ForceControllerBase", "DEFAULT_EXPERIMENT"]
 
-#: Units of the six elements of a wrench.
-WRENCH_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
-#: Units of the six elements of a Cartesian displacement.
-POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 #: Default experiment of the controller FMUs: the default step is 1 ms (see the README).
 DEFAULT_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=0.001)
 
@@ -165,12 +161,6 @@ class ForceControllerBase(CoopSlave):
         self._nominal_key = None
         self._nominal_value = ()
         self._inputs_checked = False
-
-    def set_units(self, name: str, units) -> None:
-        """Give each element ``name[k]`` of a declared vector its own unit."""
-        by_name = {v.name: v for v in self.vars.values()}
-        for k, unit in enumerate(units):
-            by_name[f"{name}[{k + 1}]"].unit = unit
 
     def _active_getter(self, k):
         return lambda: bool(self.active[k])

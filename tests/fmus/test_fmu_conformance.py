@@ -90,6 +90,30 @@ def test_model_description_units_descriptions_dependencies(fmu_path, model):
         assert units["p[1]"] == "m"
 
 
+#: Real variables that are unit-less on purpose: unit quaternions, and the generic
+#: channels of Signals (whatever quantity the SSD connects them to).
+UNITLESS = {"quat", "quat6", "quat2000", "Signals.y", "Signals.offset", "Signals.amplitude"}
+
+
+@pytest.mark.parametrize("model", OWN_MODELS)
+def test_every_real_has_a_unit_and_mixed_vectors_one_per_element(fmu_path, model):
+    md = read_model_description(str(fmu_path(model)))
+    for v in md.modelVariables:
+        if v.type != "Real":
+            continue
+        base = v.name.split("[")[0]
+        if base in UNITLESS or f"{model}.{base}" in UNITLESS:
+            assert v.unit is None, v.name
+            continue
+        assert v.unit, f"{model}.{v.name} has no unit"
+        # A 6-vector described as "N and N.m" or "m and rad" is a wrench or a pose change:
+        # elements 1-3 are forces/translations, 4-6 torques/rotations.
+        k = int(v.name[len(base) + 1:-1]) if "[" in v.name else None
+        for pair in (("N", "N.m"), ("m", "rad")):
+            if f"{pair[0]} and {pair[1]}" in v.description and k is not None:
+                assert v.unit == pair[0 if k <= 3 else 1], (v.name, v.unit, v.description)
+
+
 @pytest.mark.parametrize("model", OWN_MODELS)
 def test_simulate_fmu_runs(fmu_path, model, traj_table):
     start = _start(model, traj_table)
