@@ -24,7 +24,14 @@ from .errors import SystemStructureError
 from .package import Limits, Package, open_package
 from .parameters import override_set, resolve_parameters
 from .ssd import ParameterSet, read_ssd, read_ssv
-from .validate import build_config, connections, flatten, parameter_routes
+from .validate import (
+    build_config,
+    connections,
+    flatten,
+    model_description,
+    parameter_routes,
+    variable_unit,
+)
 
 
 def _experiment(doc, flat) -> Experiment:
@@ -188,8 +195,10 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     -------
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
-        {name: {"fmu", "parameters"}}, "connections": [str, ...]}``; FMU paths relative
-        to the package.
+        {name: {"fmu", "parameters", "defaults", "units"}}, "connections": [str, ...]}``;
+        FMU paths relative to the package; ``parameters``: the values the bindings and
+        overrides give, ``defaults``: the start values of the FMU's other parameters,
+        ``units``: the FMU unit of each of these that has one.
 
     Raises
     ------
@@ -199,10 +208,16 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     overrides = read_overrides(parameter_sets, parameters)
     with open_package(path) as package:
         config = load_package(package, ssd, overrides)
-        components = {
-            name: {"fmu": c.fmu.relative_to(package.root).as_posix(),
-                   "parameters": dict(c.parameters)}
-            for name, c in config.components.items()}
+        components = {}
+        for name, c in config.components.items():
+            variables = model_description(c.fmu).modelVariables
+            defaults = {v.name: _start(v) for v in variables
+                        if v.causality == "parameter" and v.name not in c.parameters}
+            units = {v.name: variable_unit(v) for v in variables
+                     if v.name in c.parameters or v.name in defaults}
+            components[name] = {"fmu": c.fmu.relative_to(package.root).as_posix(),
+                                "parameters": dict(c.parameters), "defaults": defaults,
+                                "units": {k: u for k, u in units.items() if u}}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -221,6 +236,21 @@ def info(path: str | os.PathLike, ssd: str | None = None,
         }
 
 
+def _start(var) -> bool | int | float | str | None:
+    """A variable's start value typed as the FMUs receive it (None: no start)."""
+    text = var.start
+    if text is None or var.type == "String":
+        return text
+    if var.type == "Real":
+        return float(text)
+    if var.type == "Boolean":
+        return text.strip().lower() in ("true", "1")
+    try:
+        return int(text)
+    except ValueError:
+        return text
+
+
 def format_info(description: dict) -> str:
     """Plain-text rendering of :func:`info` for the terminal."""
     exp = description["experiment"]
@@ -232,8 +262,12 @@ def format_info(description: dict) -> str:
              f"components ({len(description['components'])}):"]
     for name, c in description["components"].items():
         lines.append(f"  {name}: {c['fmu']}")
+        units = c.get("units", {})
         for var, value in c["parameters"].items():
-            lines.append(f"    {var} = {value!r}")
+            lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else ""))
+        for var, value in c.get("defaults", {}).items():
+            lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else "")
+                         + "  (FMU start value)")
     lines.append(f"connections ({len(description['connections'])}):")
     lines.extend(f"  {c}" for c in description["connections"])
     return "\n".join(lines)

@@ -12,7 +12,7 @@ import sspwriter as w
 from orchestrator import build
 from orchestrator.cli import main
 from orchestrator.errors import SystemStructureError
-from orchestrator.loader import info
+from orchestrator.loader import format_info, info
 from orchestrator.record import read_csv
 from orchestrator.run import run
 
@@ -74,8 +74,12 @@ def test_override_values_are_converted_to_the_fmu_unit(tmp_path, test_fmus, c_fm
     ssp = package(tmp_path, test_fmus, c_fmu)
     file = ssv(tmp_path, "u.ssv", w.parameter("c.fail_time", "Real", 250.0, unit="ms"),
                unit_defs=MS)
-    values = info(ssp, parameter_sets=[file])["components"]["c"]["parameters"]
+    description = info(ssp, parameter_sets=[file])
+    values = description["components"]["c"]["parameters"]
     assert values["fail_time"] == pytest.approx(0.25, rel=1e-15)  # ms -> the FMU's s
+    lines = format_info(description).splitlines()
+    assert "    fail_time = 0.25 s" in lines  # in the FMU's unit, as --set takes it
+    assert "    u_max = 1e+300 m  (FMU start value)" in lines
 
 
 @pytest.mark.parametrize("value,expected", [

@@ -8,7 +8,7 @@ import pytest
 import sspwriter as w
 
 from orchestrator.errors import SystemStructureError
-from orchestrator.loader import info, load
+from orchestrator.loader import format_info, info, load
 
 R = "resources/"
 
@@ -268,9 +268,14 @@ def test_several_ssds_and_info(make_package):
     assert list(load(path, ssd="second.ssd").components) == ["h"]
     description = info(path)
     assert description["ssd_files"] == ["SystemStructure.ssd", "second.ssd"]
+    # Nothing is bound: every parameter has the start value of its FMU (orch_gain.py,
+    # orch_integrator.py); the test FMUs declare no units.
     assert description["components"] == {
-        "g": {"fmu": "resources/Gain.fmu", "parameters": {}},
-        "i": {"fmu": "resources/Integrator.fmu", "parameters": {}}}
+        "g": {"fmu": "resources/Gain.fmu", "parameters": {}, "defaults": {"k": 1.0},
+              "units": {}},
+        "i": {"fmu": "resources/Integrator.fmu", "parameters": {}, "defaults": {"x0": 0.0},
+              "units": {}}}
+    assert "    k = 1.0  (FMU start value)" in format_info(description).splitlines()
     assert description["connections"] == ["g.y -> i.u"]
     assert description["experiment"] == {"start_time": 0.0, "stop_time": 1.0,
                                          "step_size": None}
