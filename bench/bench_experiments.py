@@ -606,4 +606,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from orchestrator.process import exit_process
+
+    exit_process(main())  # not sys.exit: pythonfmu's exit-time bug (orchestrator.process)

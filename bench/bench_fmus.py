@@ -225,4 +225,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    from orchestrator.process import exit_process
+
     main()
+    exit_process(0)  # pythonfmu's exit-time bug (orchestrator.process)

@@ -114,5 +114,8 @@ def fmu_timing(n_steps: int = 2000) -> None:
 
 
 if __name__ == "__main__":
+    from orchestrator.process import exit_process
+
     closed_loop_table()
     fmu_timing()
+    exit_process(0)  # pythonfmu's exit-time bug (orchestrator.process)

@@ -248,5 +248,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``orchestrator`` console script: :func:`main`, then
+    :func:`orchestrator.process.exit_process` (around pythonfmu's exit-time bug)."""
+    from orchestrator.process import exit_process
+
+    exit_process(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -1,0 +1,52 @@
+"""Ending a process that has loaded FMU libraries, around a pythonfmu bug.
+
+The binary of pythonfmu 0.7, inside every FMU built with it (ours included), uses freed
+memory in its exit-time teardown: the C++ exit handlers free the Python state it holds in
+a static ``std::shared_ptr``, then its library destructor ``finalizePythonInterpreter``
+reads and resets that pointer (valgrind shows the invalid access in every process that
+loaded such an FMU, Python hosts included; pythonfmu issue #229). Depending on the heap
+layout the process then aborts after all its work is done, with ``corrupted
+double-linked list`` or ``free(): corrupted unsorted chunks`` and exit status 134: seen
+once in seven runs of ``bench/bench_experiments.py --whole-run-only``, and every time
+for some FMUs in a plain C host (``fmus/README.md``, "A C host").
+
+:func:`exit_process` ends the process without that native teardown. The command-line
+tools of the project (``orchestrator``, ``python -m scenarios``, the benchmarks) and the
+test session end with it. A script of your own that runs FMUs can end with it too, or
+run with ``GLIBC_TUNABLES=glibc.malloc.tcache_count=65535``, which keeps the freed block
+where the stray access is harmless.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import sys
+from typing import NoReturn
+
+__all__ = ["exit_process"]
+
+
+def exit_process(code: int | None = 0) -> NoReturn:
+    """Do Python's own exit work, then end the process with ``code`` at once.
+
+    The ``atexit`` handlers run (the orchestrator's extracted FMU folders are removed,
+    logging is flushed, child processes are joined) and the standard streams are
+    flushed; then :func:`os._exit` skips the C-level exit handlers and library
+    destructors where pythonfmu's teardown would run. Open files of your own are not
+    closed for you: close them first.
+
+    Parameters
+    ----------
+    code : int or None
+        Exit status (None is 0, as for :func:`sys.exit`).
+    """
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # closed, or a broken pipe
+                pass
+        os._exit(int(code or 0))
