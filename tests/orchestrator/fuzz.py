@@ -354,8 +354,13 @@ def campaign(first: int, cases: int, timeout: float, seed_dir: Path) -> list[dic
                 outcomes.append(json.loads(line))
                 case += 1
         finally:
-            proc.kill()
-            proc.wait()
+            # End of input ends a healthy worker, which then removes its extracted FMUs.
+            proc.stdin.close()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
     return outcomes
 
 
@@ -368,8 +373,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
+        from orchestrator.process import exit_process
+
         _worker(args.worker)
-        return 0
+        exit_process(0)
     with tempfile.TemporaryDirectory(prefix="fuzz_seed_") as tmp:
         seed_dir = Path(tmp)
         build_seed_fmus(seed_dir)
