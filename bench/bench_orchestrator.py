@@ -21,7 +21,8 @@ the runners take turns in each round. Wall time first, then CPU time of the proc
 (``time.process_time``), which a busy machine disturbs less.
 Finally, in subprocesses, the peak resident memory (``ru_maxrss``) of a
 ``--memory-steps`` run recording 20 signals (every ``p*.u`` and ``p*.y``), streamed
-to CSV only, and kept in memory.
+to CSV only, and kept in memory. Last, the load (parse + validate) time of chains of
+1000, 4000 and 16000 components, which should grow in proportion.
 
 Run: ``.venv/bin/python bench/bench_orchestrator.py`` (about 3 minutes; ``--quick``
 for a 2000-step check without the memory runs). It prints figures, nothing passes
@@ -72,37 +73,67 @@ SSD_HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n'
             'version="1.0" name="chain">\n')
 
 
-def build_package(folder: Path) -> Path:
-    """Build the FMU (pythonfmu, in a subprocess) and pack ``chain.ssp``."""
+def build_fmu(folder: Path) -> Path:
+    """Build the PassThrough FMU with pythonfmu, in a subprocess."""
     script = folder / "bench_orch_passthrough.py"
     script.write_text(SLAVE_SOURCE, encoding="utf-8")
     subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script),
                     "-d", str(folder)], check=True, capture_output=True, cwd=folder)
-    fmu = folder / "BenchPassThrough.fmu"
+    return folder / "BenchPassThrough.fmu"
 
+
+def chain_ssd(n: int) -> str:
+    """The SSD of a chain of ``n`` PassThrough components between the system's u and y."""
     def connector(name, kind):
         return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>'
 
     elements = "".join(
         f'<ssd:Component name="p{i}" source="resources/BenchPassThrough.fmu">'
         f'<ssd:Connectors>{connector("u", "input")}{connector("y", "output")}'
-        f'</ssd:Connectors></ssd:Component>\n' for i in range(1, N_FMUS + 1))
+        f'</ssd:Connectors></ssd:Component>\n' for i in range(1, n + 1))
     links = ['<ssd:Connection startConnector="u" endElement="p1" endConnector="u"/>']
     links += [f'<ssd:Connection startElement="p{i}" startConnector="y" '
-              f'endElement="p{i + 1}" endConnector="u"/>' for i in range(1, N_FMUS)]
-    links.append(f'<ssd:Connection startElement="p{N_FMUS}" startConnector="y" '
+              f'endElement="p{i + 1}" endConnector="u"/>' for i in range(1, n)]
+    links.append(f'<ssd:Connection startElement="p{n}" startConnector="y" '
                  'endConnector="y"/>')
-    ssd = (SSD_HEAD + '<ssd:System name="chain">\n<ssd:Connectors>'
-           f'{connector("u", "input")}{connector("y", "output")}</ssd:Connectors>\n'
-           f'<ssd:Elements>\n{elements}</ssd:Elements>\n<ssd:Connections>\n'
-           + "\n".join(links) + '\n</ssd:Connections>\n</ssd:System>\n'
-           '<ssd:DefaultExperiment startTime="0" stopTime="1"/>\n'
-           '</ssd:SystemStructureDescription>\n')
+    return (SSD_HEAD + '<ssd:System name="chain">\n<ssd:Connectors>'
+            f'{connector("u", "input")}{connector("y", "output")}</ssd:Connectors>\n'
+            f'<ssd:Elements>\n{elements}</ssd:Elements>\n<ssd:Connections>\n'
+            + "\n".join(links) + '\n</ssd:Connections>\n</ssd:System>\n'
+            '<ssd:DefaultExperiment startTime="0" stopTime="1"/>\n'
+            '</ssd:SystemStructureDescription>\n')
+
+
+def build_package(folder: Path) -> Path:
+    """Build the FMU and pack ``chain.ssp`` (:data:`N_FMUS` components)."""
+    fmu = build_fmu(folder)
     package = folder / "chain.ssp"
     with zipfile.ZipFile(package, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("SystemStructure.ssd", ssd)
+        archive.writestr("SystemStructure.ssd", chain_ssd(N_FMUS))
         archive.write(fmu, "resources/BenchPassThrough.fmu")
     return package
+
+
+def load_scaling(fmu: Path, folder: Path, sizes=(1000, 4000, 16000)) -> None:
+    """Parse + validate time of ever longer chains (no FMU instantiated): a hostile or
+    just large SSD should cost time in proportion to its size."""
+    from orchestrator.loader import load
+
+    print("\nload (parse + validate) of a chain of n components, one package folder each:")
+    last, prev_n = None, 0
+    for n in sizes:
+        package = folder / f"chain{n}"
+        (package / "resources").mkdir(parents=True)
+        shutil.copy(fmu, package / "resources" / fmu.name)
+        (package / "SystemStructure.ssd").write_text(chain_ssd(n), encoding="utf-8")
+        began = time.perf_counter()
+        load(package).close()
+        seconds = time.perf_counter() - began
+        ratio = (f", {seconds / last:.1f}x the previous (in proportion: {n // prev_n}x)"
+                 if last else "")
+        print(f"  n = {n:6d}: {seconds:6.2f} s, {seconds / n * 1e6:5.0f} us per component"
+              f"{ratio}")
+        last, prev_n = seconds, n
 
 
 def marginal(runners: dict, n_steps: int, repeat: int, clock) -> dict:
@@ -316,6 +347,7 @@ def main() -> None:
                       f"{m['end_kib'] / 1024:.1f} MiB), {m['wall_s']:.1f} s wall{extra}")
             rows = (args.memory_steps + 1) * 21 * 8 / 2**20
             print(f"  (the in-memory result array itself: {rows:.1f} MiB)")
+        load_scaling(fmu, folder)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"\nthis process: peak {peak:.0f} MiB")
     finally:

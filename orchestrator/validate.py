@@ -243,7 +243,7 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
 
 
 def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connector: str,
-         conn: ConnectionDef, side: str) -> tuple[Key, ConnectorDef] | None:
+         conn: ConnectionDef, side: str, by_name: dict) -> tuple[Key, ConnectorDef] | None:
     if element is None:
         c = system.connectors.get(connector)
         if c is None:
@@ -251,7 +251,7 @@ def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connec
                                         f"of system {system.name!r}")
             return None
         return ("s", path, connector), c
-    child = next((e for e in system.elements if e.name == element), None)
+    child = by_name.get(element)
     full = ".".join((*path, element))
     if child is None:
         flat.problem(conn.location, f"{side} {full}.{connector}: unknown component "
@@ -283,10 +283,14 @@ def _walk(flat: Flat, system: SystemDef, path: tuple) -> None:
             comp = FlatComponent(full, element, len(path) + 1)
             flat.components[full] = comp
             _load_component(flat, comp)
+    by_name: dict = {}
+    for element in system.elements:  # the first of a name, as the parser reported twice
+        by_name.setdefault(element.name, element)
     for conn in system.connections:
         start = _key(flat, path, system, conn.start_element, conn.start_connector, conn,
-                     "start")
-        end = _key(flat, path, system, conn.end_element, conn.end_connector, conn, "end")
+                     "start", by_name)
+        end = _key(flat, path, system, conn.end_element, conn.end_connector, conn, "end",
+                   by_name)
         if start is not None and end is not None:
             flat.edges.append(Edge(start[0], end[0], start[1], end[1], conn))
 
@@ -421,10 +425,7 @@ def connections(flat: Flat) -> list[Connection]:
     """
     result: list[Connection] = []
     sources: dict[Key, tuple[str, Location]] = {}
-    starts = []
-    for edge in flat.edges:
-        if edge.start[0] == "c" and edge.start not in starts:
-            starts.append(edge.start)
+    starts = list(dict.fromkeys(e.start for e in flat.edges if e.start[0] == "c"))
     for start in starts:
         found = flat.variable(start)
         start_name = _name(start)
