@@ -314,7 +314,28 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     for p in doc.problems:
         flat.problems.append((_line_of(p), p))
     _walk(flat, doc.system, ())
+    _once_per_process(flat)
     return flat
+
+
+def _once_per_process(flat: Flat) -> None:
+    """Two components of one FMU that declares ``canBeInstantiatedOnlyOncePerProcess``
+    (FMI 2.0, 4.3.1) cannot both run in this process."""
+    first: dict[tuple[str, str], FlatComponent] = {}
+    for comp in flat.components.values():
+        cs = comp.md.coSimulation if comp.md is not None else None
+        if cs is None or not cs.canBeInstantiatedOnlyOncePerProcess:
+            continue
+        key = (cs.modelIdentifier, comp.md.guid)
+        if key in first:
+            other = first[key]
+            flat.problem(comp.definition.location,
+                         f"component {comp.name}: FMU {comp.definition.source!r} can be "
+                         f"instantiated only once per process (canBeInstantiatedOnlyOnce"
+                         f"PerProcess), and component {other.name} "
+                         f"({other.definition.location}) instantiates it already")
+        else:
+            first[key] = comp
 
 
 def _line_of(message: str) -> int:

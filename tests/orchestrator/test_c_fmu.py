@@ -135,3 +135,44 @@ def test_the_c_fmu_flags_calls_the_state_machine_forbids(tmp_path, c_fmu):
     illegal = [line for line in calls(tmp_path) if line.startswith("ILLEGAL")]
     assert len(illegal) == 3, illegal
     assert "ILLEGAL fmi2SetReal of valueReference 0" in illegal[1]
+
+
+def _only_once(c_fmu: Path, tmp_path: Path) -> Path:
+    """CCounter with ``canBeInstantiatedOnlyOncePerProcess="true"``."""
+    import zipfile
+
+    out = tmp_path / "Once.fmu"
+    with zipfile.ZipFile(c_fmu) as zin, zipfile.ZipFile(out, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "modelDescription.xml":
+                data = data.replace(b'canHandleVariableCommunicationStepSize="true"',
+                                    b'canHandleVariableCommunicationStepSize="true" '
+                                    b'canBeInstantiatedOnlyOncePerProcess="true"')
+            zout.writestr(info, data)
+    return out
+
+
+@pytest.mark.parametrize("count", [1, 2])
+def test_an_fmu_instantiable_once_per_process_is_not_used_twice(tmp_path, c_fmu, count):
+    from orchestrator.errors import SystemStructureError
+
+    elements = [w.component(f"c{i}", "resources/Once.fmu", w.connector("count", "output",
+                                                                       "Integer"))
+                for i in range(1, count + 1)]
+    text = w.ssd(w.system("top", elements), stop=0.2, step_annotation=0.1)
+    ssp = w.write_ssp(tmp_path / "once.ssp", {"SystemStructure.ssd": text,
+                                              "resources/Once.fmu": _only_once(c_fmu,
+                                                                               tmp_path)})
+    if count == 1:
+        assert list(run(ssp)["c1.count"]) == [0, 1, 2]
+        return
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp)
+    line_1, line_2 = (w.line_of(text, f'name="c{i}"') for i in (1, 2))
+    assert (f"SystemStructure.ssd:{line_2} <Component>: component c2: FMU "
+            f"'resources/Once.fmu' can be instantiated only once per process "
+            f"(canBeInstantiatedOnlyOncePerProcess), and component c1 "
+            f"(SystemStructure.ssd:{line_1} <Component>) instantiates it already"
+            ) in str(caught.value)
+    assert build.live_instance_count() == 0
