@@ -42,17 +42,40 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
-def assignment(text: str) -> tuple[str, str]:
-    """argparse type of ``--set NAME=VALUE``: ``(name, value text)``."""
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip():
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
-    return name.strip(), value
+class _SetAction(argparse.Action):
+    """``--set NAME=VALUE``, repeatable, into a dict; a name given twice is an error."""
+
+    def __call__(self, parser, namespace, text, option_string=None):
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            parser.error(f"argument --set: expected NAME=VALUE, got {text!r}")
+        values = dict(getattr(namespace, self.dest) or {})
+        if name in values:
+            parser.error(f"argument --set: {name} is given twice "
+                         f"({name}={values[name]} and {text})")
+        values[name] = value
+        setattr(namespace, self.dest, values)
 
 
-def _overrides(args: argparse.Namespace) -> dict:
+def add_override_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--parameter-set FILE.ssv`` and ``--set NAME=VALUE``; :func:`overrides` reads them."""
+    parser.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
+                        dest="parameter_sets",
+                        help="an .ssv file (outside the package) whose values override the "
+                             "package's parameter bindings; names relative to the top-level "
+                             "system, e.g. 'controller.Kc[1]'; repeatable, later files win")
+    parser.add_argument("--set", metavar="NAME=VALUE", action=_SetAction, default={},
+                        dest="overrides",
+                        help="override one parameter or input start value, after the "
+                             "--parameter-set files: 'controller.Kc[1]=0.001', in the unit "
+                             "of the FMU variable (see `info`; of the system connector for "
+                             "a connector's name); repeatable")
+
+
+def overrides(args: argparse.Namespace) -> dict:
     """``--parameter-set`` and ``--set`` as keyword arguments of run/load/info."""
-    return {"parameter_sets": args.parameter_sets, "parameters": dict(args.overrides)}
+    return {"parameter_sets": args.parameter_sets, "parameters": args.overrides}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -72,17 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                          help="SSP package: a .ssp archive or an unpacked package folder")
         sub.add_argument("--ssd", metavar="NAME", default=None,
                          help="SSD file inside the package (default: SystemStructure.ssd)")
-        sub.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
-                         dest="parameter_sets",
-                         help="an .ssv file (outside the package) whose values override "
-                              "the package's parameter bindings; names relative to the "
-                              "top-level system, e.g. 'controller.K_f[1]'; repeatable, "
-                              "later files win")
-        sub.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                         dest="overrides", type=assignment,
-                         help="override one parameter or input start value, after the "
-                              "--parameter-set files: 'controller.K_f[1]=0.002', in the FMU "
-                              "variable's unit (see `info`); repeatable")
+        add_override_arguments(sub)
 
     run = commands.add_parser(
         "run", help="simulate a package and write the results CSV",
@@ -152,11 +165,11 @@ def _run(args: argparse.Namespace) -> int:
             bar.refresh()
     started = time.perf_counter()
     try:
-        with _stop_on_signals():
+        with stop_on_signals():
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
                 output=args.output, record=args.record, in_memory=False, progress=progress,
-                **_overrides(args))
+                **overrides(args))
     finally:
         if bar is not None:
             bar.close()
@@ -166,7 +179,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _stop_on_signals():
+def stop_on_signals():
     """SIGINT and SIGTERM end a run cleanly: the first asks the master to stop
     (:func:`orchestrator.master.request_stop`: the rows so far are written, every FMU is
     freed, the exit status is 130 or 143); from then on that signal has its default
@@ -198,7 +211,7 @@ def _validate(args: argparse.Namespace) -> int:
     from orchestrator.master import Master
     from orchestrator.run import _Described
 
-    config = load(args.file, args.ssd, **_overrides(args))
+    config = load(args.file, args.ssd, **overrides(args))
     try:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         master = Master(config, _Described(models), loop=args.loop)
@@ -216,7 +229,7 @@ def _validate(args: argparse.Namespace) -> int:
 def _info(args: argparse.Namespace) -> int:
     from orchestrator.loader import format_info, info
 
-    print(format_info(info(args.file, args.ssd, **_overrides(args))))
+    print(format_info(info(args.file, args.ssd, **overrides(args))))
     return 0
 
 

@@ -18,14 +18,15 @@ class PackageError(SspError):
 class SystemStructureError(SspError):
     """The system structure is invalid. ``problems`` lists every problem found, in file order."""
 
-    def __init__(self, problems: list[str], source: str = ""):
+    def __init__(self, problems: list[str], source: str = "",
+                 what: str = "the system structure"):
         self.problems = list(problems)
         self.source = source
         head = f"{source}: " if source else ""
         n = len(self.problems)
         lines = "\n".join(f"  - {p}" for p in self.problems)
         plural = "s" if n != 1 else ""
-        super().__init__(f"{head}{n} problem{plural} in the system structure:\n{lines}")
+        super().__init__(f"{head}{n} problem{plural} in {what}:\n{lines}")
 
 
 class SimulationError(SspError):

@@ -65,14 +65,16 @@ def _problems(flat, extra: list[str]) -> list[str]:
 
 
 def read_overrides(parameter_sets: Sequence[str | os.PathLike] = (),
-                   parameters: Mapping[str, object] | None = None) -> list[ParameterSet]:
+                   parameters: Mapping[str, object] | None = None,
+                   ) -> tuple[list[ParameterSet], list[str]]:
     """The user's parameter overrides (:mod:`orchestrator.parameters`): each ``.ssv`` file
     read and schema-checked (named as given), then the single ``parameters`` values.
 
-    Raises
-    ------
-    SystemStructureError
-        With every problem of every file.
+    Returns
+    -------
+    (parameter sets, problems)
+        The problems of unreadable or invalid files, for :func:`load_package` to report
+        together with the rest.
     """
     sets, problems = [], []
     for file in parameter_sets:
@@ -80,15 +82,14 @@ def read_overrides(parameter_sets: Sequence[str | os.PathLike] = (),
             sets.append(read_ssv(Path(file), os.fspath(file)))
         except SystemStructureError as exc:
             problems.extend(exc.problems)
-    if problems:
-        raise SystemStructureError(problems, "parameter overrides")
     if parameters:
         sets.append(override_set(dict(parameters)))
-    return sets
+    return sets, problems
 
 
 def load_package(package: Package, ssd: str | None = None,
-                 overrides: Sequence[ParameterSet] = ()) -> SystemConfig:
+                 overrides: Sequence[ParameterSet] = (),
+                 override_problems: Sequence[str] = ()) -> SystemConfig:
     """Parse and validate one SSD of an already opened package.
 
     Parameters
@@ -100,6 +101,8 @@ def load_package(package: Package, ssd: str | None = None,
     overrides : sequence of ParameterSet
         The user's parameter overrides (:func:`read_overrides`), above every binding
         of the package.
+    override_problems : sequence of str
+        Problems :func:`read_overrides` found, reported with the others.
 
     Returns
     -------
@@ -121,10 +124,13 @@ def load_package(package: Package, ssd: str | None = None,
     flat = flatten(doc, package)
     conns = connections(flat)
     routes = parameter_routes(flat)
-    values, param_problems = resolve_parameters(flat, list(overrides))
+    values, param_problems, own = resolve_parameters(flat, list(overrides))
     problems = _problems(flat, routes + param_problems)
-    if problems:
-        raise SystemStructureError(problems, f"{package.source} ({path.name})")
+    wrong = [*override_problems, *own]
+    if problems or wrong:
+        what = ("the system structure and the parameter overrides" if problems and wrong
+                else "the system structure" if problems else "the parameter overrides")
+        raise SystemStructureError(problems + wrong, f"{package.source} ({path.name})", what)
     experiment = _experiment(doc, flat)
     return build_config(flat, conns, values, experiment)
 
@@ -148,9 +154,9 @@ def load(path: str | os.PathLike, ssd: str | None = None,
     parameter_sets : sequence of path
         ``.ssv`` files outside the package whose values override the package's
         bindings, later files over earlier ones; names relative to the top-level
-        system (``controller.K_f[1]``).
+        system (``controller.Kc[1]``).
     parameters : mapping of str to value, optional
-        Single values overriding everything else, ``{"controller.K_f[1]": 0.002}``, in
+        Single values overriding everything else, ``{"controller.Kc[1]": 0.002}``, in
         the FMU variable's unit (text is read as the variable's type).
 
     Returns
@@ -167,10 +173,10 @@ def load(path: str | os.PathLike, ssd: str | None = None,
     SystemStructureError
         Every problem of the system structure, together.
     """
-    overrides = read_overrides(parameter_sets, parameters)
+    overrides, problems = read_overrides(parameter_sets, parameters)
     package = open_package(path, workdir=workdir, limits=limits)
     try:
-        config = load_package(package, ssd, overrides)
+        config = load_package(package, ssd, overrides, problems)
     except BaseException:
         package.close()
         raise
@@ -195,29 +201,34 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     -------
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
-        {name: {"fmu", "parameters", "defaults", "units"}}, "connections": [str, ...]}``;
+        {name: {"fmu", "parameters", "defaults", "units", "order"}}, "connections":
+        [str, ...]}``;
         FMU paths relative to the package; ``parameters``: the values the bindings and
         overrides give, ``defaults``: the start values of the FMU's other parameters,
-        ``units``: the FMU unit of each of these that has one.
+        ``units``: the FMU unit of each of these that has one (not "1"), ``order``:
+        their names in the FMU's order.
 
     Raises
     ------
     PackageError, SystemStructureError
         As for :func:`load`.
     """
-    overrides = read_overrides(parameter_sets, parameters)
+    overrides, problems = read_overrides(parameter_sets, parameters)
     with open_package(path) as package:
-        config = load_package(package, ssd, overrides)
+        config = load_package(package, ssd, overrides, problems)
         components = {}
         for name, c in config.components.items():
             variables = model_description(c.fmu).modelVariables
-            defaults = {v.name: _start(v) for v in variables
-                        if v.causality == "parameter" and v.name not in c.parameters}
-            units = {v.name: variable_unit(v) for v in variables
-                     if v.name in c.parameters or v.name in defaults}
-            components[name] = {"fmu": c.fmu.relative_to(package.root).as_posix(),
-                                "parameters": dict(c.parameters), "defaults": defaults,
-                                "units": {k: u for k, u in units.items() if u}}
+            listed = [v for v in variables
+                      if v.name in c.parameters or v.causality == "parameter"]
+            units = {v.name: variable_unit(v) for v in listed}
+            components[name] = {
+                "fmu": c.fmu.relative_to(package.root).as_posix(),
+                "parameters": {v.name: c.parameters[v.name] for v in listed
+                               if v.name in c.parameters},
+                "defaults": {v.name: _start(v) for v in listed if v.name not in c.parameters},
+                "units": {k: u for k, u in units.items() if u and u != "1"},
+                "order": [v.name for v in listed]}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -262,12 +273,11 @@ def format_info(description: dict) -> str:
              f"components ({len(description['components'])}):"]
     for name, c in description["components"].items():
         lines.append(f"  {name}: {c['fmu']}")
-        units = c.get("units", {})
-        for var, value in c["parameters"].items():
-            lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else ""))
-        for var, value in c.get("defaults", {}).items():
+        units, bound, defaults = c.get("units", {}), c["parameters"], c.get("defaults", {})
+        for var in c.get("order", [*bound, *defaults]):
+            value = bound[var] if var in bound else defaults[var]
             lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else "")
-                         + "  (FMU start value)")
+                         + ("" if var in bound else "  (FMU start value)"))
     lines.append(f"connections ({len(description['connections'])}):")
     lines.extend(f"  {c}" for c in description["connections"])
     return "\n".join(lines)

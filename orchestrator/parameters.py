@@ -31,7 +31,7 @@ Overrides (``orchestrator run --parameter-set FILE.ssv --set NAME=VALUE``): para
 given by the user, outside the package, are applied as bindings of the top-level system
 that rank above every binding of the package, later ones over earlier ones: first the
 ``.ssv`` files in order, then the single values of :func:`override_set`. Their names
-are relative to the top-level system (``controller.K_f[1]``, ``sub.gain.k``), and they
+are relative to the top-level system (``controller.Kc[1]``, ``sub.gain.k``), and they
 are checked exactly like the package's bindings.
 """
 
@@ -129,18 +129,21 @@ def _apply_map(t: ValueMap, value: Value) -> Value:
 
 
 def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
-             ) -> list[tuple[FlatComponent, str, tuple[float, float], str]] | str:
+             ) -> list[tuple[FlatComponent, str, tuple[float, float], str, str | None]] | str:
     """FMU variables a system-relative ``name`` designates, or a reason it designates none.
 
-    Each target is ``(component, variable, affine map from routing, description)``.
+    Each target is ``(component, variable, affine map from routing, description, unit)``;
+    ``unit`` is that of the system connector the value enters by (the routing's affine
+    map converts from it to the FMU variable's unit), None for a direct name.
     """
     if name in system.connectors:
         key: Key = ("s", path, name)
+        unit = system.connectors[name].unit
         found = []
-        for end, affine, _edge, _p in trace(flat, key, system.connectors[name].unit):
+        for end, affine, _edge, _p in trace(flat, key, unit):
             comp = flat.components.get(end[1])
             if comp is not None:
-                found.append((comp, end[2], affine, f"system connector {name!r}"))
+                found.append((comp, end[2], affine, f"system connector {name!r}", unit))
         if not found:
             return f"system connector {name!r} is connected to no FMU variable"
         return found
@@ -155,36 +158,41 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
     if isinstance(best, SystemDef):
         return _targets(flat, (*path, best.name), best, rest)
     full = ".".join((*path, best.name))
-    return [(flat.components[full], rest, (1.0, 0.0), "")]
+    return [(flat.components[full], rest, (1.0, 0.0), "", None)]
 
 
 def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Value,
              pv_type: str, unit: str | None, pset: ParameterSet, suppress: bool,
-             ) -> Value:
-    """Type ``pv_value`` for ``var`` and convert its unit; raises ValueError with a reason.
+             to_unit: str | None = None) -> Value:
+    """Type ``pv_value`` for ``var`` and convert its unit to ``to_unit`` (default the
+    variable's own); raises ValueError with a reason.
 
     ``pv_type`` None: a value of :func:`override_set`, typed here for ``var``."""
     target = fmi_type(var)
     if pv_type is None:
         pv_type, pv_value = _coerce(target, pv_value)
     if target == "Enumeration" and pv_type in ("Enumeration", "Integer"):
-        if isinstance(pv_value, int) and not isinstance(pv_value, bool):
-            return pv_value
         items = var.declaredType.items if var.declaredType is not None else []
-        for item in items:
-            if item.name == pv_value:
-                return int(item.value)
-        try:
-            return int(pv_value)
-        except ValueError:
-            names = ", ".join(i.name for i in items)
-            raise ValueError(f"enumeration item {pv_value!r} is not one of: {names}") from None
+        listing = ", ".join(f"{i.name} = {i.value}" for i in items)
+        if isinstance(pv_value, str):  # an item name (SSV Enumeration, text override)
+            for item in items:
+                if item.name == pv_value:
+                    return int(item.value)
+            try:
+                pv_value = int(pv_value)
+            except ValueError:
+                raise ValueError(f"enumeration item {pv_value!r} is not one of: "
+                                 f"{listing}") from None
+        if items and pv_value not in {int(i.value) for i in items}:
+            raise ValueError(f"{pv_value} is the value of no item of the enumeration "
+                             f"({listing})")
+        return pv_value
     if pv_type != target:
-        raise ValueError(f"type mismatch: {pv_type} value for a {target} variable")
+        raise ValueError(f"type mismatch: {pv_type} value for {_a(target)} variable")
     if target != "Real":
         return pv_value
     value = float(pv_value)
-    to_unit = variable_unit(var)
+    to_unit = to_unit or variable_unit(var)
     if unit and to_unit and unit != to_unit and not suppress:
         u_from = flat.unit(unit, comp, pset.units)
         u_to = flat.unit(to_unit, comp, pset.units)
@@ -200,20 +208,31 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
     return value
 
 
+#: Range of an fmi2Integer (a C int).
+INT_RANGE = (-2 ** 31, 2 ** 31 - 1)
+
+
+def _a(word: str) -> str:
+    return f"an {word}" if word[0] in "AEIOU" else f"a {word}"
+
+
 def _coerce(target: str, value: object) -> tuple[str, Value]:
-    """An override's value (a Python value, or text from the command line) as a value of
-    FMI type ``target``: ``(type, value)``; raises ValueError with a reason."""
+    """An override's value (a Python value, or text from the command line) as
+    a value of FMI type ``target``: ``(type, value)``; raises ValueError with a reason.
+    An Enumeration given as text stays text: :func:`_convert` looks its item up."""
     text = value.strip() if isinstance(value, str) else None
     if target == "String":
         return target, str(value)
     if target == "Boolean":
         if isinstance(value, bool):
             return target, value
+        if isinstance(value, int) and value in (0, 1):
+            return target, bool(value)
         if text is not None and text.lower() in ("true", "false", "1", "0"):
             return target, text.lower() in ("true", "1")
         raise ValueError(f"{value!r} is not a Boolean (true, false, 1 or 0)")
     if isinstance(value, bool):
-        raise ValueError(f"a Boolean value for a {target} variable")
+        raise ValueError(f"a Boolean value for {_a(target)} variable")
     if target == "Real":
         try:
             number = float(value)
@@ -222,24 +241,29 @@ def _coerce(target: str, value: object) -> tuple[str, Value]:
         if not math.isfinite(number):
             raise ValueError(f"{value!r} is not a finite number")
         return target, number
-    if isinstance(value, int):
-        return target, value
+    if target == "Enumeration" and text is not None:
+        return target, text
     if isinstance(value, float) and value.is_integer():
-        return target, int(value)
+        value = int(value)
     try:
-        return target, int(text) if text is not None else int(value)
-    except (TypeError, ValueError):
-        if target == "Enumeration" and text:
-            return target, text  # an item name, looked up by _convert
-        raise ValueError(f"{value!r} is not an integer ({target} variable)") from None
+        integer = int(text) if text is not None else value if isinstance(value, int) else None
+    except ValueError:
+        integer = None
+    if integer is None:
+        raise ValueError(f"{value!r} is not an integer ({target} variable)")
+    if not INT_RANGE[0] <= integer <= INT_RANGE[1]:
+        raise ValueError(f"{integer} is outside the range of a 32-bit fmi2Integer")
+    return target, integer
 
 
 def override_set(values: dict[str, object]) -> ParameterSet:
-    """A parameter set of single values, ``{"controller.K_f[1]": 0.002, ...}``: names
+    """A parameter set of single values, ``{"controller.Kc[1]": 0.002, ...}``: names
     relative to the top-level system, values typed for the FMU variable they reach
     (text as on the command line, or Python values), in the variable's own unit."""
     params = []
     for name, value in values.items():
+        if hasattr(value, "item") and not isinstance(value, str):
+            value = value.item()  # a numpy scalar: its Python value, shown as such
         shown = value if isinstance(value, str) else repr(value)
         params.append(ParameterValue(name, None, value, None,
                                      Location(f"override {name}={shown}")))
@@ -268,21 +292,29 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
             if isinstance(element, ComponentDef):
                 full = ".".join(path)
                 comp = flat.components[full]
-                targets: list | str = [(comp, name, (1.0, 0.0), "")]
+                targets: list | str = [(comp, name, (1.0, 0.0), "", None)]
             else:
                 targets = _targets(flat, path, element, name)
             if isinstance(targets, str):
                 scope = ".".join(path) or element.name
-                problems.append(f"{where}: parameter {name!r} bound at {scope!r}: {targets}")
+                if depth < 0:  # an override: names are the user's, not a binding's
+                    problems.append(f"{where}: {name!r}: {targets} in system {scope!r}")
+                else:
+                    problems.append(f"{where}: parameter {name!r} bound at {scope!r}: "
+                                    f"{targets}")
                 continue
-            for comp, var_name, route, via in targets:
+            for comp, var_name, route, via, via_unit in targets:
                 if comp.md is None:
                     continue
                 var = comp.variables.get(var_name)
                 label = f"{comp.name}.{var_name}"
                 if var is None:
-                    problems.append(f"{where}: {label}: parameter binding to an unknown FMU "
-                                    f"variable")
+                    if depth < 0:
+                        problems.append(f"{where}: {comp.name} ({comp.definition.source}) "
+                                        f"has no variable {var_name!r}")
+                    else:
+                        problems.append(f"{where}: {label}: parameter binding to an unknown "
+                                        f"FMU variable")
                     continue
                 if not settable(var):
                     problems.append(f"{where}: {label}: parameter binding to a "
@@ -291,7 +323,8 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                                     f"which cannot be set before initialization")
                     continue
                 try:
-                    final = _convert(flat, comp, var, value, pv.type, pv.unit, pset, suppress)
+                    final = _convert(flat, comp, var, value, pv.type, pv.unit, pset, suppress,
+                                     via_unit)
                 except ValueError as exc:
                     problems.append(f"{where}: {label}: {exc}")
                     continue
@@ -324,7 +357,7 @@ def _walk(flat: Flat, system: SystemDef, path: tuple, depth: int,
 
 
 def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
-                       ) -> tuple[dict[str, dict[str, Value]], list[str]]:
+                       ) -> tuple[dict[str, dict[str, Value]], list[str], list[str]]:
     """Final parameter values of every component, by the SSP precedence rules.
 
     Parameters
@@ -340,21 +373,26 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
     values : dict of str to dict of str to value
         Component name -> FMU variable name -> final typed value.
     problems : list of str
-        Every problem found (unknown names, types, units, unreadable sources).
+        Every problem of the package's bindings (unknown names, types, units,
+        unreadable sources).
+    override_problems : list of str
+        Every problem of ``overrides`` (aliases bound by both: with the overrides).
     """
     assignments: dict[tuple[str, str], _Assignment] = {}
     problems: list[str] = []
     counter = [0]
     _walk(flat, flat.doc.system, (), 0, assignments, counter, problems)
     top = flat.doc.system
+    override_problems: list[str] = []
     for pset in overrides:
         binding = ParameterBindingDef("", None, "SSD", pset, None, None, pset.location)
-        _bind(flat, top, (), -1, assignments, counter, problems, [binding])
+        _bind(flat, top, (), -1, assignments, counter, override_problems, [binding])
+    for depth, text in _alias_conflicts(flat, assignments):
+        (override_problems if depth < 0 else problems).append(text)
     values: dict[str, dict[str, Value]] = {}
     for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
         values.setdefault(comp, {})[var] = a.value
-    problems += _alias_conflicts(flat, assignments)
-    return values, problems
+    return values, problems, override_problems
 
 
 def _same(a: Value, b: Value) -> bool:
@@ -364,23 +402,31 @@ def _same(a: Value, b: Value) -> bool:
     return a == b
 
 
-def _alias_conflicts(flat: Flat, assignments: dict[tuple[str, str], _Assignment]) -> list[str]:
+def _alias_conflicts(flat: Flat, assignments: dict[tuple[str, str], _Assignment],
+                     ) -> list[tuple[int, str]]:
     """Two variables of one FMU with the same type and valueReference are aliases (FMI 2.0,
-    2.2.7): they hold one value, so bindings giving them different values contradict each
-    other (the later would silently win)."""
-    problems = []
-    seen: dict[tuple[str, str, int], tuple[str, _Assignment]] = {}
+    2.2.7): they hold one value. Bindings at one rank (the same level of the hierarchy,
+    or the overrides) giving them different values contradict each other, as the later
+    would silently win; a binding of higher rank wins over its aliases' lower ones, as
+    over its own (their values become its value). Returns ``(rank, problem)`` pairs."""
+    groups: dict[tuple[str, str, int], list[tuple[str, _Assignment]]] = {}
     for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
         variable = flat.components[comp].variables.get(var)
-        if variable is None:
-            continue
-        kind = "Integer" if variable.type == "Enumeration" else variable.type
-        key = (comp, kind, variable.valueReference)
-        if key in seen and not _same(seen[key][1].value, a.value):
-            other, first = seen[key]
-            problems.append(f"{a.location}: {comp}.{var} = {a.value!r} contradicts "
-                            f"{comp}.{other} = {first.value!r} ({first.location}): both are "
-                            f"the {variable.type} with valueReference "
-                            f"{variable.valueReference} (aliases)")
-        seen.setdefault(key, (var, a))
+        if variable is not None:
+            kind = "Integer" if variable.type == "Enumeration" else variable.type
+            groups.setdefault((comp, kind, variable.valueReference), []).append((var, a))
+    problems = []
+    for (comp, kind, vr), members in groups.items():
+        top = min(a.depth for _, a in members)
+        ranked = [(var, a) for var, a in members if a.depth == top]
+        first_var, first = ranked[0]
+        for var, a in ranked[1:]:
+            if not _same(first.value, a.value):
+                problems.append((top, f"{a.location}: {comp}.{var} = {a.value!r} contradicts "
+                                      f"{comp}.{first_var} = {first.value!r} "
+                                      f"({first.location}): both are the {kind} with "
+                                      f"valueReference {vr} (aliases)"))
+        for _, a in members:
+            if a.depth > top:
+                a.value = first.value
     return problems

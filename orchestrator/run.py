@@ -213,7 +213,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         Relative tolerance of fixed-point iterations.
     parameter_sets, parameters
         Parameter overrides, above every binding of the package: ``.ssv`` files, then
-        single values ``{"controller.K_f[1]": 0.002}`` (see :func:`orchestrator.loader.load`).
+        single values ``{"controller.Kc[1]": 0.002}`` (see :func:`orchestrator.loader.load`).
 
     Returns
     -------

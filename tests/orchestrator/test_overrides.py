@@ -5,6 +5,9 @@ every bad one is named before any FMU is instantiated."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 import sspwriter as w
@@ -105,24 +108,52 @@ def test_every_bad_override_is_named_before_anything_is_instantiated(tmp_path, t
     ssp = package(tmp_path, test_fmus, c_fmu)
     bad_unit = ssv(tmp_path, "bad.ssv", w.parameter("c.fail_time", "Real", 2.0, unit="kg"))
     with pytest.raises(SystemStructureError) as caught:
-        run(ssp, parameter_sets=[bad_unit], parameters={
+        run(ssp, parameter_sets=[bad_unit, tmp_path / "missing.ssv"], parameters={
             "t.gain": "fast", "t.offset": "2.5", "t.invert": "yes", "nowhere.x": 1,
-            "src.y": 1.0, "src.nothing": 2.0, "t.offset ": True})
+            "src.y": 1.0, "src.nothing": 2.0, "t.offset ": True, "c.n0": 7.9,
+            "c.k": np.bool_(True)})
     text = str(caught.value)
+    # Only the user's overrides are wrong: the header says so, not "system structure".
+    assert "p.ssp (SystemStructure.ssd): 11 problems in the parameter overrides:" in text
     for expected in [
+        "missing.ssv: cannot read the file (No such file or directory)",  # with the others
         "override t.gain=fast: t.gain: 'fast' is not a number (Real variable)",
         "override t.offset=2.5: t.offset: '2.5' is not an integer (Integer variable)",
         "override t.invert=yes: t.invert: 'yes' is not a Boolean (true, false, 1 or 0)",
-        "override nowhere.x=1: parameter 'nowhere.x' bound at 'top': no element or "
-        "system connector of that name",
+        "override nowhere.x=1: 'nowhere.x': no element or system connector of that name "
+        "in system 'top'",
         "override src.y=1.0: src.y: parameter binding to a 'output' variable",
-        "override src.nothing=2.0: src.nothing: parameter binding to an unknown FMU variable",
-        "override t.offset =True: t.offset : parameter binding to an unknown FMU variable",
+        "override src.nothing=2.0: src (resources/Source.fmu) has no variable 'nothing'",
+        "override t.offset =True: t (resources/Typed.fmu) has no variable 'offset '",
+        "override c.n0=7.9: c.n0: 7.9 is not an integer (Integer variable)",
+        "override c.k=True: c.k: a Boolean value for a Real variable",  # numpy's bool too
         "bad.ssv:",
     ]:
         assert expected in text, text
     assert "unit 'kg' is not defined" in text
     assert build.live_instance_count() == 0
+
+
+@pytest.mark.parametrize("value,problem", [
+    (2 ** 31, "2147483648 is outside the range of a 32-bit fmi2Integer"),
+    ("-2147483649", "-2147483649 is outside the range of a 32-bit fmi2Integer"),
+    (np.float64(2.5), "2.5 is not an integer (Integer variable)"),
+    (True, "a Boolean value for an Integer variable"),
+])
+def test_integer_overrides_are_exact_and_in_range(tmp_path, test_fmus, c_fmu, value, problem):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    with pytest.raises(SystemStructureError, match=re.escape(f"c.n0: {problem}")):
+        info(ssp, parameters={"c.n0": value})
+    for fine in (2 ** 31 - 1, np.int64(-5), 3.0, " 12 "):
+        assert info(ssp, parameters={"c.n0": fine})["components"]["c"]["parameters"][
+            "n0"] == int(fine)
+
+
+def test_boolean_overrides_take_numbers_zero_and_one(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    for value, expected in ((1, True), (0, False), (np.bool_(True), True), ("FALSE", False)):
+        got = info(ssp, parameters={"t.invert": value})["components"]["t"]["parameters"]
+        assert got["invert"] is expected
 
 
 def test_unreadable_or_invalid_parameter_set_files_are_named(tmp_path, test_fmus, c_fmu):
@@ -155,3 +186,97 @@ def test_command_line_set_and_parameter_set(tmp_path, test_fmus, c_fmu, capsys):
         main(["run", str(ssp), "--set", "src.b"])
     assert exit_.value.code == 2
     assert "expected NAME=VALUE, got 'src.b'" in capsys.readouterr().err
+
+
+def _patched(fmu, edit) -> bytes:
+    import io
+    import zipfile
+
+    out = io.BytesIO()
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = edit(data.decode()).encode()
+            zout.writestr(item, data)
+    return out.getvalue()
+
+
+MM = w.units(("m", {"m": "1"}), ("mm", {"m": "1", "factor": "0.001"}))
+
+
+def routed(tmp_path, c_fmu, binding: str = "") -> Path:
+    """CCounter ``c`` whose input ``u`` (m) is reached by the top-level connector ``ux`` in
+    mm; ``c.u_max`` made an alias of ``c.k`` (valueReference 0); optional SSD binding."""
+    fmu = _patched(c_fmu, lambda md: md.replace('name="u_max" valueReference="5"',
+                                                'name="u_max" valueReference="0"'))
+    c = w.component("c", "resources/C.fmu", w.connector("u", "input", "Real", "m"),
+                    w.connector("count", "output", "Integer"))
+    top = w.system("top", [c], [w.connection("ux", "c.u")],
+                   system_connectors=[w.connector("ux", "input", "Real", "mm")],
+                   params=binding)
+    text = w.ssd(top, stop=0.2, step_annotation=0.1, unit_defs=MM)
+    return w.write_ssp(tmp_path / "routed.ssp", {"SystemStructure.ssd": text,
+                                                  "resources/C.fmu": fmu})
+
+
+def test_a_value_routed_through_a_system_connector_is_converted_once(tmp_path, c_fmu):
+    # 2 m bound to the mm connector reaches c.u as 2 m (before: converted twice, 0.002 m).
+    in_metres = w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("ux", "Real", 2.0, unit="m"), unit_defs=MM)))
+    ssp = routed(tmp_path, c_fmu, in_metres)
+    assert info(ssp)["components"]["c"]["parameters"]["u"] == pytest.approx(2.0, rel=1e-15)
+    file = ssv(tmp_path, "cm.ssv", w.parameter("ux", "Real", 250.0, unit="cm"),
+               unit_defs=w.units(("cm", {"m": "1", "factor": "0.01"})))
+    got = info(ssp, parameter_sets=[file])["components"]["c"]["parameters"]["u"]
+    assert got == pytest.approx(2.5, rel=1e-15)
+    # A --set value is in the unit of what it names: the connector's mm here.
+    got = info(ssp, parameters={"ux": "1500"})["components"]["c"]["parameters"]["u"]
+    assert got == pytest.approx(1.5, rel=1e-15)
+    assert info(ssp, parameters={"c.u": "1500"})["components"]["c"]["parameters"]["u"] == 1500
+
+
+def test_an_override_wins_over_the_package_binding_of_an_alias(tmp_path, c_fmu):
+    package_binding = w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("c.u_max", "Real", 1e300))))
+    ssp = routed(tmp_path, c_fmu, package_binding)
+    values = info(ssp, parameters={"c.k": 5.0})["components"]["c"]["parameters"]
+    assert values["k"] == values["u_max"] == 5.0  # one value: the override's
+    result = run(ssp, parameters={"c.k": 5.0}, record=["c.count"])
+    assert list(result["c.count"]) == [0, 1, 2]
+    with pytest.raises(SystemStructureError, match=r"override c\.u_max=6\.0: c\.u_max = 6\.0 "
+                                                   r"contradicts c\.k = 5\.0 \(override "
+                                                   r"c\.k=5\.0\).*\(aliases\)"):
+        info(ssp, parameters={"c.k": 5.0, "c.u_max": 6.0})  # same rank: a contradiction
+
+
+def test_enumeration_overrides_name_an_item_or_give_its_value(tmp_path, test_fmus, c_fmu):
+    def enumerate_offset(md: str) -> str:
+        md = md.replace("<LogCategories>", '<TypeDefinitions><SimpleType name="Mode">'
+                        '<Enumeration><Item name="low" value="1"/><Item name="high" value="2"/>'
+                        '<Item name="7" value="3"/></Enumeration></SimpleType>'
+                        "</TypeDefinitions>\n<LogCategories>", 1)
+        return re.sub(r'(name="offset"[^>]*>\s*)<Integer[^/]*/>',
+                      r'\1<Enumeration declaredType="Mode" start="1"/>', md)
+    typed = tmp_path / "Typed.fmu"
+    typed.write_bytes(_patched(test_fmus["Typed"], enumerate_offset))
+    ssp = package(tmp_path, {**test_fmus, "Typed": typed}, c_fmu)
+
+    def offset(value):
+        return info(ssp, parameters={"t.offset": value})["components"]["t"]["parameters"][
+            "offset"]
+    assert offset("high") == 2 and offset(2) == 2 and offset("7") == 3  # names first
+    for bad, problem in [("99", "99 is the value of no item of the enumeration"),
+                         (4, "4 is the value of no item"),
+                         ("medium", "enumeration item 'medium' is not one of: low = 1")]:
+        with pytest.raises(SystemStructureError, match=re.escape(problem)):
+            offset(bad)
+
+
+def test_a_name_set_twice_on_the_command_line_is_refused(tmp_path, test_fmus, c_fmu, capsys):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    with pytest.raises(SystemExit) as exit_:
+        main(["info", str(ssp), "--set", "src.b=1", "--set", "src.b=2"])
+    assert exit_.value.code == 2
+    assert "argument --set: src.b is given twice (src.b=1 and src.b=2)" in \
+        capsys.readouterr().err
