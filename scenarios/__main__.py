@@ -13,12 +13,14 @@ run   run the named experiments only.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
 
-from orchestrator.cli import assignment
-from orchestrator.errors import SspError
+from orchestrator.cli import add_override_arguments, stop_on_signals
+from orchestrator.cli import overrides as override_kwargs
+from orchestrator.errors import Interrupted, SspError
 from scenarios import experiments as ex
 from scenarios import sspfiles
 from scenarios.plots import plot_run
@@ -62,58 +64,78 @@ def main(argv: list[str] | None = None) -> int:
                     help="master algorithm (default: jacobi)")
     ap.add_argument("--no-animation", action="store_true",
                     help="demo: skip the 3D animation")
-    ap.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
-                    dest="parameter_sets",
-                    help="an .ssv file overriding the package's parameters in every run "
-                         "(as `orchestrator run --parameter-set`); repeatable")
-    ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                    dest="overrides", type=assignment,
-                    help="override one parameter in every run, e.g. 'contact.K[3]=8000' "
-                         "(FMU unit; as `orchestrator run --set`); repeatable. The summary's "
-                         "F_ref errors still use each experiment's own F_ref")
+    add_override_arguments(ap)
     args = ap.parse_args(argv)
-    overrides = {"parameter_sets": args.parameter_sets, "parameters": dict(args.overrides)}
+    overrides = override_kwargs(args)
     try:
-        if args.command == "pack":
-            out = args.out if args.out != Path("results") else Path("build/ssp")
-            print(f"wrote {sspfiles.pack(args.fmus, out)}")
-            return 0
-        if not args.ssp.is_file():
-            print(f"error: {args.ssp} does not exist: run `make build` first", file=sys.stderr)
-            return 2
-        args.out.mkdir(parents=True, exist_ok=True)
-        if args.command == "demo":
-            exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
-            run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides)
-            print(f"results: {args.out / (exp.name + '.csv')}")
-            print(f"plot:    {args.out / (exp.name + '.png')}")
-            if not args.no_animation:
-                from robotics import viz
-
-                gif = args.out / f"{exp.name}.gif"
-                if viz.main([str(args.out / f"{exp.name}.csv"), "--out", str(gif)]) != 0:
-                    return 2
-                print(f"3D view: {gif}")
-            return 0
-        if args.command == "all":
-            chosen = ex.all_experiments()
-        else:
-            if not args.names:
-                known = ", ".join(e.name for e in ex.all_experiments())
-                print(f"error: `run` needs experiment names (known: {known})", file=sys.stderr)
-                return 2
-            chosen = [ex.experiment(n) for n in args.names]
-        results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
-                                   overrides) for e in chosen}
-        if args.command == "all":
-            print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
-        return 0
+        with stop_on_signals():
+            return _command(args, overrides)
+    except Interrupted as exc:
+        print(f"interrupted: {exc}", file=sys.stderr)
+        return 128 + int(getattr(signal, exc.reason, signal.SIGINT))
     except KeyError as exc:  # str() of a KeyError quotes its message
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return 2
     except (SspError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+
+
+def _check_overrides(ssp: Path, chosen: list, overrides: dict) -> None:
+    """Every chosen experiment loads with the overrides, before any of them runs."""
+    from orchestrator.errors import SystemStructureError
+    from orchestrator.loader import load
+
+    if not (overrides["parameter_sets"] or overrides["parameters"]):
+        return
+    problems = []
+    for exp in chosen:
+        try:
+            load(ssp, exp.ssd, **overrides).close()
+        except SystemStructureError as exc:
+            problems.extend(f"{exp.name}: {p}" for p in exc.problems)
+    if problems:
+        raise SystemStructureError(problems, str(ssp), "the parameter overrides of the "
+                                   "chosen experiments (each must apply to all of them)")
+
+
+def _command(args, overrides: dict) -> int:
+    """One command of :func:`main`; returns the exit status."""
+    if args.command == "pack":
+        out = args.out if args.out != Path("results") else Path("build/ssp")
+        print(f"wrote {sspfiles.pack(args.fmus, out)}")
+        return 0
+    if not args.ssp.is_file():
+        print(f"error: {args.ssp} does not exist: run `make build` first", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.command == "demo":
+        exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
+        run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides)
+        print(f"results: {args.out / (exp.name + '.csv')}")
+        print(f"plot:    {args.out / (exp.name + '.png')}")
+        if not args.no_animation:
+            from robotics import viz
+
+            gif = args.out / f"{exp.name}.gif"
+            if viz.main([str(args.out / f"{exp.name}.csv"), "--out", str(gif)]) != 0:
+                return 2
+            print(f"3D view: {gif}")
+        return 0
+    if args.command == "all":
+        chosen = ex.all_experiments()
+    else:
+        if not args.names:
+            known = ", ".join(e.name for e in ex.all_experiments())
+            print(f"error: `run` needs experiment names (known: {known})", file=sys.stderr)
+            return 2
+        chosen = [ex.experiment(n) for n in args.names]
+    _check_overrides(args.ssp, chosen, overrides)
+    results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
+                               overrides) for e in chosen}
+    if args.command == "all":
+        print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -163,5 +163,14 @@ def test_scenarios_run_with_an_overridden_beam_stiffness(ssp_package, tmp_path, 
     assert np.abs(result["contact.F_contact[3]"]).max() > 1.0  # the beam is loaded
     assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(out),
                  "--set", "contact.K[9]=1"]) == 2
-    assert "override contact.K[9]=1: contact.K[9]: parameter binding to an unknown FMU " \
-           "variable" in capsys.readouterr().err
+    assert "override contact.K[9]=1: contact (resources/BeamContact.fmu) has no variable " \
+           "'K[9]'" in capsys.readouterr().err
+    # Checked for every chosen experiment before any runs: position control has no
+    # controller, so nothing is written.
+    fresh = tmp_path / "fresh"
+    assert main(["run", "direct_force_fref0", "position_fref0", "--ssp", str(ssp_package),
+                 "--out", str(fresh), "--set", "controller.Kc[1]=0.001"]) == 2
+    err = capsys.readouterr().err
+    assert "position_fref0: override controller.Kc[1]=0.001: 'controller.Kc[1]': no element " \
+           "or system connector of that name" in err
+    assert not list(fresh.glob("*.csv"))
