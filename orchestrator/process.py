@@ -20,8 +20,11 @@ where the stray access is harmless.
 from __future__ import annotations
 
 import atexit
+import contextlib
+import ctypes
 import os
 import sys
+import threading
 from typing import NoReturn
 
 __all__ = ["exit_process"]
@@ -30,23 +33,38 @@ __all__ = ["exit_process"]
 def exit_process(code: int | None = 0) -> NoReturn:
     """Do Python's own exit work, then end the process with ``code`` at once.
 
-    The ``atexit`` handlers run (the orchestrator's extracted FMU folders are removed,
-    logging is flushed, child processes are joined) and the standard streams are
-    flushed; then :func:`os._exit` skips the C-level exit handlers and library
-    destructors where pythonfmu's teardown would run. Open files of your own are not
-    closed for you: close them first.
+    As at a normal exit: the non-daemon threads are joined, the ``atexit`` handlers run
+    (the orchestrator's extracted FMU folders are removed, logging is flushed, child
+    processes are joined), the Python streams and the C ``stdio`` buffers (an FMU's
+    ``printf``) are flushed. Then :func:`os._exit` skips the C-level exit handlers and
+    library destructors where pythonfmu's teardown would run. A stream that cannot be
+    flushed (disk full) is reported on stderr and the status becomes 120, as Python
+    does; a closed pipe on stdout (``| head``) is not an error. Open files of your own
+    are not closed for you: close them first.
 
     Parameters
     ----------
     code : int or None
         Exit status (None is 0, as for :func:`sys.exit`).
     """
+    status = int(code or 0)
     try:
+        main = threading.main_thread()
+        for thread in threading.enumerate():
+            if thread is not main and not thread.daemon:
+                thread.join()
         atexit._run_exitfuncs()
     finally:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
-            except (OSError, ValueError):  # closed, or a broken pipe
+            except BrokenPipeError:
                 pass
-        os._exit(int(code or 0))
+            except (OSError, ValueError) as exc:  # disk full; a closed stream
+                if status == 0:
+                    status = 120
+                with contextlib.suppress(Exception):
+                    os.write(2, f"Exception ignored flushing {stream.name}: {exc}\n".encode())
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None).fflush(None)
+        os._exit(status)

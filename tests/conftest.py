@@ -2,25 +2,37 @@
 
 The test process loads pythonfmu FMUs, whose binary uses freed memory in its exit-time
 teardown and can abort the process after the last test (exit status 134 in place of
-pytest's; :mod:`orchestrator.process`). The session therefore ends with
-:func:`orchestrator.process.exit_process` and pytest's own exit status, after every
-other plugin has finished.
+pytest's; :mod:`orchestrator.process`). When pytest owns the process (the ``pytest``
+command, ``python -m pytest``), the session therefore ends with
+:func:`orchestrator.process.exit_process` and pytest's final exit status, after every
+other plugin has finished; ``pytest.main()`` called from a program returns as usual.
 """
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 
-_STATUS: list[int] = []
+_SESSION: list = []
 
 
-def pytest_sessionfinish(session, exitstatus):
-    _STATUS.append(int(exitstatus))
+def _pytest_owns_the_process() -> bool:
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    if spec is not None and spec.name in ("pytest", "pytest.__main__"):
+        return True
+    return Path(sys.argv[0]).name in ("pytest", "py.test")
+
+
+def pytest_sessionstart(session):
+    _SESSION.append(session)
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
-    if _STATUS and not hasattr(config, "workerinput"):  # not in an xdist worker
+    if _SESSION and _pytest_owns_the_process() and not hasattr(config, "workerinput"):
         from orchestrator.process import exit_process
 
-        exit_process(_STATUS[-1])
+        exit_process(int(_SESSION[-1].exitstatus))

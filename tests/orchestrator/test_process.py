@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -49,3 +50,33 @@ def test_exit_process_skips_only_the_native_teardown(library, how):
     assert proc.stdout == "no newline yetatexit ran\n"  # flushed, atexit handlers run
     # The library's destructor: run by a normal exit, skipped by exit_process.
     assert ("native teardown" in proc.stderr) == (how == "sys.exit"), proc.stderr
+
+
+def test_exit_process_joins_threads_and_flushes_c_stdio(tmp_path):
+    script = textwrap.dedent("""
+        import ctypes, threading, time
+        from orchestrator.process import exit_process
+        def late():
+            time.sleep(0.2)
+            print("thread done", flush=True)
+        threading.Thread(target=late).start()
+        ctypes.CDLL(None).printf(b"from C\\n")
+        exit_process(0)
+    """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(proc.stdout.splitlines()) == ["from C", "thread done"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_exit_process_reports_output_it_could_not_write():
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-c", "from orchestrator.process import "
+                               "exit_process; print('x' * 100); exit_process(0)"],
+                              stdout=full, stderr=subprocess.PIPE, text=True, timeout=60,
+                              env=env)
+    assert proc.returncode == 120  # as Python's own exit
+    assert "No space left on device" in proc.stderr
