@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import os
 import random
 import select
 import subprocess
@@ -346,6 +345,8 @@ def campaign(first: int, cases: int, timeout: float, seed_dir: Path) -> list[dic
                 ready, _, _ = select.select([proc.stdout], [], [], timeout)
                 line = proc.stdout.readline() if ready else ""
                 if not line:
+                    if not ready:
+                        proc.kill()  # hung in a case: no end of input will end it
                     why = "hang" if not ready else f"crash (exit {proc.wait()})"
                     outcomes.append({"case": case, "verdict": "BUG", "why": why,
                                      "mutations": mutate(case, _seed(seed_dir))[1]})
@@ -399,5 +400,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    os.environ.setdefault("PYTHONHASHSEED", "0")
-    sys.exit(main())
+    from orchestrator.process import exit_process
+
+    exit_process(main())  # not sys.exit: pythonfmu's exit-time bug (orchestrator.process)
