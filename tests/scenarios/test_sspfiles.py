@@ -174,3 +174,24 @@ def test_scenarios_run_with_an_overridden_beam_stiffness(ssp_package, tmp_path, 
     assert "position_fref0: override controller.Kc[1]=0.001: 'controller.Kc[1]': no element " \
            "or system connector of that name" in err
     assert not list(fresh.glob("*.csv"))
+
+
+def test_scenarios_run_stops_on_sigint_with_status_130(ssp_package, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "scenarios", "run", "admittance_fref0",
+                             "--ssp", str(ssp_package), "--out", str(out)],
+                            cwd=Path(__file__).resolve().parents[2], stderr=subprocess.PIPE,
+                            text=True)
+    csv = out / "admittance_fref0.csv"
+    deadline = time.monotonic() + 60
+    while (not csv.exists() or csv.stat().st_size < 20000) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted: run stopped (SIGINT) at t = " in err and "Traceback" not in err
