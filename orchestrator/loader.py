@@ -124,7 +124,8 @@ def load_package(package: Package, ssd: str | None = None,
     flat = flatten(doc, package)
     conns = connections(flat)
     routes = parameter_routes(flat)
-    values, param_problems, own = resolve_parameters(flat, list(overrides))
+    fed = {(c.end.component, c.end.variable): str(c.start) for c in conns}
+    values, param_problems, own = resolve_parameters(flat, list(overrides), fed)
     problems = _problems(flat, routes + param_problems)
     wrong = [*override_problems, *own]
     if problems or wrong:

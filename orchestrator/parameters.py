@@ -357,6 +357,7 @@ def _walk(flat: Flat, system: SystemDef, path: tuple, depth: int,
 
 
 def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
+                       connected: dict[tuple[str, str], str] | None = None,
                        ) -> tuple[dict[str, dict[str, Value]], list[str], list[str]]:
     """Final parameter values of every component, by the SSP precedence rules.
 
@@ -367,6 +368,9 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
     overrides : list of ParameterSet
         The user's parameter sets, above every binding of the package, later over
         earlier (module docstring).
+    connected : dict, optional
+        ``(component, input)`` -> the source a connection feeds it from: an override of
+        such an input is a problem (the connection sets it at initialization).
 
     Returns
     -------
@@ -387,6 +391,10 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
     for pset in overrides:
         binding = ParameterBindingDef("", None, "SSD", pset, None, None, pset.location)
         _bind(flat, top, (), -1, assignments, counter, override_problems, [binding])
+    for (comp, var), a in assignments.items():
+        if a.depth < 0 and (comp, var) in (connected or {}):
+            override_problems.append(f"{a.location}: {comp}.{var} is an input connected from "
+                                     f"{connected[(comp, var)]}, which sets it")
     for depth, text in _alias_conflicts(flat, assignments):
         (override_problems if depth < 0 else problems).append(text)
     values: dict[str, dict[str, Value]] = {}

@@ -280,3 +280,12 @@ def test_a_name_set_twice_on_the_command_line_is_refused(tmp_path, test_fmus, c_
     assert exit_.value.code == 2
     assert "argument --set: src.b is given twice (src.b=1 and src.b=2)" in \
         capsys.readouterr().err
+
+
+def test_an_override_of_a_connected_input_is_refused(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    with pytest.raises(SystemStructureError, match=re.escape(
+            "override t.r_in=2.0: t.r_in is an input connected from sub.g.y, which sets it")):
+        info(ssp, parameters={"t.r_in": 2.0})
+    assert info(ssp, parameters={"t.s_in": "free"})["components"]["t"]["parameters"][
+        "s_in"] == "free"  # an input no connection feeds keeps the override
