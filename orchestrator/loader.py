@@ -158,7 +158,8 @@ def load(path: str | os.PathLike, ssd: str | None = None,
         system (``controller.Kc[1]``).
     parameters : mapping of str to value, optional
         Single values overriding everything else, ``{"controller.Kc[1]": 0.002}``, in
-        the FMU variable's unit (text is read as the variable's type).
+        the unit of what they name (the FMU variable's, or a system connector's); text
+        is read as the variable's type.
 
     Returns
     -------

@@ -259,7 +259,8 @@ def _coerce(target: str, value: object) -> tuple[str, Value]:
 def override_set(values: dict[str, object]) -> ParameterSet:
     """A parameter set of single values, ``{"controller.Kc[1]": 0.002, ...}``: names
     relative to the top-level system, values typed for the FMU variable they reach
-    (text as on the command line, or Python values), in the variable's own unit."""
+    (text as on the command line, or Python values), in the unit of what they name: the
+    FMU variable's own, or a system connector's."""
     params = []
     for name, value in values.items():
         if hasattr(value, "item") and not isinstance(value, str):
