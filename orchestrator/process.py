@@ -49,9 +49,9 @@ def exit_process(code: int | None = 0) -> NoReturn:
     """
     status = int(code or 0)
     try:
-        main = threading.main_thread()
+        skip = {threading.main_thread(), threading.current_thread()}
         for thread in threading.enumerate():
-            if thread is not main and not thread.daemon:
+            if thread not in skip and not thread.daemon:
                 thread.join()
         atexit._run_exitfuncs()
     finally:
@@ -64,7 +64,8 @@ def exit_process(code: int | None = 0) -> NoReturn:
                 if status == 0:
                     status = 120
                 with contextlib.suppress(Exception):
-                    os.write(2, f"Exception ignored flushing {stream.name}: {exc}\n".encode())
+                    name = getattr(stream, "name", "a standard stream")
+                    os.write(2, f"Exception ignored flushing {name}: {exc}\n".encode())
         with contextlib.suppress(Exception):
             ctypes.CDLL(None).fflush(None)
         os._exit(status)
