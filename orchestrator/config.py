@@ -50,6 +50,9 @@ class Connection:
     factor: float = 1.0
     offset: float = 0.0
     location: Location | None = None
+    #: Integer, Boolean (0/1) and Enumeration connections: the SSP MappingTransformations
+    #: composed, source value -> value set; values it lacks pass unchanged. None: no map.
+    mapping: dict[int, int] | None = None
 
 
 @dataclass

@@ -164,6 +164,14 @@ def _affine(buffer: np.ndarray, factor: np.ndarray, offset: np.ndarray) -> None:
     np.add(buffer, offset, out=buffer)
 
 
+def _remap(buffer: np.ndarray, tables: list[tuple[int, dict[int, int]]]) -> None:
+    """Apply the value maps of mapped connections (SSP MappingTransformations) in place:
+    ``buffer[i]`` becomes ``table[buffer[i]]`` where the table has that value."""
+    for i, table in tables:
+        value = int(buffer[i])
+        buffer[i] = table.get(value, value)
+
+
 def _chain(calls: list[Callable]) -> Callable | None:
     """One callable for several transfers of one component (None when there is none);
     it returns the worst status of the calls (0 for calls that return None)."""
@@ -360,11 +368,12 @@ class Master:
                 if connection is not None:
                     _, slot = self._slots[(connection.start.component, connection.start.variable)]
                     per_type.setdefault(var.type, []).append(
-                        (var.value_reference, slot, connection.factor, connection.offset))
+                        (var.value_reference, slot, connection.factor, connection.offset,
+                         connection.mapping))
             plans = {}
             for kind, entries in per_type.items():
                 slots = [e[1] for e in entries]
-                identity = all(e[2] == 1.0 and e[3] == 0.0 for e in entries)
+                identity = all(e[2] == 1.0 and e[3] == 0.0 and not e[4] for e in entries)
                 contiguous = slots == list(range(slots[0], slots[0] + len(slots)))
                 if identity and contiguous and name not in no_alias:
                     plans[kind] = ("alias", entries, slots[0])
@@ -394,6 +403,9 @@ class Master:
                     offset = np.array([e[3] for e in entries])
                     if np.any(factor != 1.0) or np.any(offset != 0.0):
                         gathers.append(partial(_affine, buffer, factor, offset))
+                    tables = [(i, e[4]) for i, e in enumerate(entries) if e[4]]
+                    if tables:
+                        gathers.append(partial(_remap, buffer, tables))
                     input_views.append(buffer)
                 setters.append(slave.setter(kind, vrs, buffer))
             for kind, entries in self._reads[name].items():

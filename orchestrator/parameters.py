@@ -57,7 +57,15 @@ from .ssd import (
     read_ssv,
 )
 from .units import UnitError, conversion
-from .validate import Flat, FlatComponent, Key, fmi_type, trace, variable_unit
+from .validate import (
+    Flat,
+    FlatComponent,
+    Key,
+    endpoint_name,
+    fmi_type,
+    trace,
+    variable_unit,
+)
 
 Value = bool | int | float | str
 
@@ -140,8 +148,12 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
         key: Key = ("s", path, name)
         unit = system.connectors[name].unit
         found = []
-        for end, affine, _edge, _p in trace(flat, key, unit):
+        for end, affine, _edge, _p, maps in trace(flat, key, unit):
             comp = flat.components.get(end[1])
+            if maps:
+                return (f"{_a(maps[0].kind)}MappingTransformation on the way from system "
+                        f"connector {name!r} to {endpoint_name(end)} (not supported for parameter "
+                        f"values)")
             if comp is not None:
                 found.append((comp, end[2], affine, f"system connector {name!r}", unit))
         if not found:

@@ -377,14 +377,15 @@ def _hop(flat: Flat, edge: Edge, unit: str | None,
     return affine, end_unit if end_unit is not None else unit, None
 
 
-def _name(key: Key) -> str:
+def endpoint_name(key: Key) -> str:
+    """``component.variable`` or ``system.path.connector`` of an endpoint key."""
     if key[0] == "c":
         return f"{key[1]}.{key[2]}"
     return ".".join((*key[1], key[2])) if key[1] else key[2]
 
 
 def trace(flat: Flat, start: Key, start_unit: str | None,
-          ) -> list[tuple[Key, tuple[float, float], Edge, list[str]]]:
+          ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple[ValueMap, ...]]]:
     """Follow connections from ``start`` through system connectors to FMU variables.
 
     Parameters
@@ -399,43 +400,105 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
     Returns
     -------
     list of tuple
-        ``(end key, (factor, offset), last edge, problems)`` per component endpoint
-        reached; problems of unit conversions along the way.
+        ``(end key, (factor, offset), last edge, problems, value maps)`` per component
+        endpoint reached; problems of unit conversions along the way; the
+        ``ssc:*MappingTransformation`` of the hops, in order.
     """
     results = []
-    stack = [(start, start_unit, (1.0, 0.0), [], frozenset([start]))]
+    stack = [(start, start_unit, (1.0, 0.0), [], frozenset([start]), ())]
     while stack:
-        key, unit, affine, problems, seen = stack.pop()
+        key, unit, affine, problems, seen, maps = stack.pop()
         for edge in flat.out_edges(key):
             hop, new_unit, problem = _hop(flat, edge, unit)
-            probs = problems + ([f"{edge.definition.location}: {_name(edge.start)} -> "
-                                 f"{_name(edge.end)}: {problem}"] if problem else [])
+            probs = problems + ([f"{edge.definition.location}: {endpoint_name(edge.start)} -> "
+                                 f"{endpoint_name(edge.end)}: {problem}"] if problem else [])
             total = compose(affine, hop)
+            t = edge.definition.transformation
+            hop_maps = (*maps, t) if isinstance(t, ValueMap) else maps
             if edge.end[0] == "c":
-                results.append((edge.end, total, edge, probs))
+                results.append((edge.end, total, edge, probs, hop_maps))
             elif edge.end in seen:
                 flat.problem(edge.definition.location,
-                             f"{_name(edge.end)}: connections form a cycle through system "
+                             f"{endpoint_name(edge.end)}: connections form a cycle through system "
                              f"connectors")
             else:
-                stack.append((edge.end, new_unit, total, probs, seen | {edge.end}))
+                stack.append((edge.end, new_unit, total, probs, seen | {edge.end}, hop_maps))
     results.sort(key=lambda r: r[2].definition.location.line or 0)
     return results
 
 
 def _check_types(flat: Flat, edge: Edge, source: ModelVariable, target: ModelVariable,
-                 start_name: str, end_name: str) -> None:
+                 start_name: str, end_name: str, affine: tuple[float, float]) -> bool:
+    """Types of a connection's ends and its LinearTransformations; False on a problem."""
     loc = edge.definition.location
     if fmi_type(source) != fmi_type(target):
         flat.problem(loc, f"{end_name}: type mismatch: {fmi_type(target)} input connected "
                           f"from {fmi_type(source)} {start_name}")
-    t = edge.definition.transformation
-    if isinstance(t, ValueMap):
-        flat.problem(loc, f"{end_name}: {t.kind}MappingTransformation on a connection is "
-                          f"not supported (only LinearTransformation)")
-    elif isinstance(t, LinearMap) and fmi_type(target) != "Real":
+        return False
+    if fmi_type(target) != "Real" and affine != (1.0, 0.0):
         flat.problem(loc, f"{end_name}: LinearTransformation on a {fmi_type(target)} "
                           f"connection (only Real values can be scaled)")
+        return False
+    return True
+
+
+#: The ``ssc:*MappingTransformation`` each FMI type of a connection takes (SSP 1.0,
+#: SystemStructureCommon.xsd): Integer maps apply to Integer and Enumeration values,
+#: Enumeration maps (item names) to Enumeration values.
+_MAPS_FOR = {"Boolean": ("Boolean",), "Integer": ("Integer",),
+             "Enumeration": ("Integer", "Enumeration")}
+
+
+def _value_table(flat: Flat, loc: Location, maps: tuple[ValueMap, ...],
+                 source: ModelVariable, target: ModelVariable, end_name: str,
+                 ) -> dict[int, int] | None:
+    """The connection's value maps composed into one table, source raw value -> target
+    raw value (the FMI integers; Booleans as 0/1); values it lacks pass unchanged.
+
+    An Enumeration chain is tabulated over the source type's items, mapped by item name
+    (Enumeration maps) or value (Integer maps), each result checked to be an item of the
+    target type. None (and a problem) when a map does not fit the connection's type.
+    """
+    kind = fmi_type(target)
+    for m in maps:
+        if m.kind not in _MAPS_FOR.get(kind, ()):
+            fits = " and ".join(k for k, takes in _MAPS_FOR.items() if m.kind in takes)
+            flat.problem(loc, f"{end_name}: {m.kind}MappingTransformation on {kind} values "
+                              f"(it applies to {fits} connections)")
+            return None
+    if kind != "Enumeration":
+        table: dict = {}
+        for m in maps:  # compose: every key seen so far, then the new keys
+            table = {k: m.entries.get(v, v) for k, v in table.items()}
+            for k, v in m.entries.items():
+                table.setdefault(k, v)
+        return {int(k): int(v) for k, v in table.items() if k != v}
+    if source.declaredType is None or target.declaredType is None:
+        flat.problem(loc, f"{end_name}: an Enumeration without its declared type")
+        return None
+    src = {i.name: int(i.value) for i in source.declaredType.items}
+    dst = {i.name: int(i.value) for i in target.declaredType.items}
+    by_value = {v: n for n, v in src.items()}
+    table = {}
+    for value, name in by_value.items():
+        current: int | str = value
+        for m in maps:
+            if m.kind == "Integer":
+                number = current if isinstance(current, int) else dst.get(current)
+                current = m.entries.get(number, number)
+            else:
+                label = current if isinstance(current, str) else (
+                    by_value.get(current) if current in by_value else current)
+                current = m.entries.get(label, label)
+        final = current if isinstance(current, int) else dst.get(current)
+        if final is None or final not in dst.values():
+            flat.problem(loc, f"{end_name}: the mapping takes item {name} of "
+                              f"{source.declaredType.name} to {current!r}, which is no item "
+                              f"of {target.declaredType.name}")
+            return None
+        if final != value:
+            table[value] = final
+    return table
 
 
 def connections(flat: Flat) -> list[Connection]:
@@ -449,7 +512,7 @@ def connections(flat: Flat) -> list[Connection]:
     starts = list(dict.fromkeys(e.start for e in flat.edges if e.start[0] == "c"))
     for start in starts:
         found = flat.variable(start)
-        start_name = _name(start)
+        start_name = endpoint_name(start)
         first = flat.out_edges(start)[0]
         if found is None:
             continue
@@ -461,8 +524,8 @@ def connections(flat: Flat) -> list[Connection]:
                              f"variable (it must be an output or a parameter)")
             continue
         unit = _endpoint_unit(flat, start, first.start_connector)
-        for end, (factor, offset), edge, problems in trace(flat, start, unit):
-            end_name = _name(end)
+        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit):
+            end_name = endpoint_name(end)
             for p in problems:
                 flat.problems.append((_line_of(p), p))
             target = flat.variable(end)
@@ -473,8 +536,13 @@ def connections(flat: Flat) -> list[Connection]:
                              f"{end_name}: connection target is a {target[1].causality!r} "
                              f"variable (it must be an input); connected from {start_name}")
                 continue
-            _check_types(flat, edge, var, target[1], start_name, end_name)
             loc = edge.definition.location
+            if not _check_types(flat, edge, var, target[1], start_name, end_name,
+                                (factor, offset)):
+                continue
+            table = _value_table(flat, loc, maps, var, target[1], end_name) if maps else {}
+            if table is None:
+                continue
             if end in sources:
                 other, _ = sources[end]
                 flat.problem(loc, f"{end_name}: connected from {other} and from "
@@ -482,7 +550,8 @@ def connections(flat: Flat) -> list[Connection]:
                 continue
             sources[end] = (start_name, loc)
             result.append(Connection(VariableRef(comp.name, start[2]),
-                                     VariableRef(end[1], end[2]), factor, offset, loc))
+                                     VariableRef(end[1], end[2]), factor, offset, loc,
+                                     table or None))
     return result
 
 
@@ -498,11 +567,11 @@ def parameter_routes(flat: Flat) -> list[str]:
     for edge in flat.edges:
         if edge.start[0] != "s" or any(e.end == edge.start for e in flat.edges):
             continue
-        for end, _affine, last, _probs in trace(flat, edge.start, None):
+        for end, _affine, last, _probs, _maps in trace(flat, edge.start, None):
             found = flat.variable(end)
             if found and found[1].causality not in ("input", "parameter"):
-                problems.append(f"{last.definition.location}: {_name(end)}: connected from "
-                                f"system connector {_name(edge.start)} but is a "
+                problems.append(f"{last.definition.location}: {endpoint_name(end)}: connected from "
+                                f"system connector {endpoint_name(edge.start)} but is a "
                                 f"{found[1].causality!r} variable (an input or parameter "
                                 f"is expected)")
     return problems

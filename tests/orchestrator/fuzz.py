@@ -1,7 +1,7 @@
 """Mutation fuzzing of the orchestrator with broken SSP packages.
 
 A valid seed package (:func:`seed_files`: a nested subsystem, Python and C FMUs, Real,
-Integer and Boolean connections, a LinearTransformation, units, inline and external
+Integer and Boolean connections, a LinearTransformation and a value map, units, inline and external
 parameter values, a parameter mapping, a DefaultExperiment) is mutated a few times per
 case (:func:`mutate`): XML elements deleted, duplicated, moved or renamed, attributes
 deleted or given hostile values, text changed, files truncated or their bytes flipped,
@@ -101,7 +101,8 @@ def seed_files(fmus: dict[str, Path], c_fmu: Path) -> dict[str, str | bytes]:
             w.parameter("offset", "Integer", 3), w.parameter("label", "String", "fz")))))
     links = [w.connection("src.y", "c.u", w.linear(factor=0.5, offset=0.1)),
              w.connection("c.y", "sub.in"), w.connection("sub.out", "t.r_in"),
-             w.connection("c.count", "t.i_in"), w.connection("c.b_out", "t.b_in")]
+             w.connection("c.count", "t.i_in", w.value_map("Integer", [(4, 40)])),
+             w.connection("c.b_out", "t.b_in")]
     text = w.ssd(w.system("top", [src, c, sub, typed], links),
                  unit_defs=w.units(("m", {"m": "1"})), start=0.0, stop=STOP,
                  step_annotation=0.1)

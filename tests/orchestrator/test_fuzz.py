@@ -42,3 +42,6 @@ def test_the_seed_package_runs(tmp_path, test_fmus, c_fmu):
     np.testing.assert_allclose(result["c.y"][0], 3.0 * (0.5 * 0.5 + 0.1), rtol=1e-15)
     np.testing.assert_array_equal(result["c.count"], [4, 5, 6, 7])
     np.testing.assert_allclose(result["sub.g.y"][0], 2.0 * result["c.y"][0], rtol=1e-15)
+    # t.i_out = i_in + offset 3, i_in the count of the step before, 4 mapped to 40 (at
+    # t = 0, t's input holds the count read in initialization mode, CCounter's start 0).
+    np.testing.assert_array_equal(result["t.i_out"], [3, 43, 8, 9])

@@ -128,17 +128,17 @@ def test_step_size_annotation_on_the_system(tmp_path):
     assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.002
 
 
-def test_connection_value_map_is_reported(make_package):
+def test_a_value_map_of_another_type_than_its_connection_is_reported(make_package):
     text = w.ssd(w.system("root", [
         w.component("t", R + "Typed.fmu", w.connector("b_in", "input", "Boolean"),
                     w.connector("b_out", "output", "Boolean"))], [
-        w.connection("t.b_out", "t.b_in", w.value_map("Boolean", [(True, False)]))]))
+        w.connection("t.b_out", "t.b_in", w.value_map("Integer", [(1, 0)]))]))
     with pytest.raises(SystemStructureError) as err:
         load(make_package({"SystemStructure.ssd": text}, fmus=["Typed"]))
     line = w.line_of(text, "<ssd:Connection ")
     assert err.value.problems == [
-        f"SystemStructure.ssd:{line} <Connection>: t.b_in: BooleanMappingTransformation on a "
-        f"connection is not supported (only LinearTransformation)"]
+        f"SystemStructure.ssd:{line} <Connection>: t.b_in: IntegerMappingTransformation on "
+        f"Boolean values (it applies to Integer and Enumeration connections)"]
 
 
 def test_duplicate_names_are_reported(make_package):

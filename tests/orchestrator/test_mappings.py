@@ -1,0 +1,148 @@
+"""SSP MappingTransformations on connections (SystemStructureCommon.xsd: Boolean, Integer
+and Enumeration maps): each value found in the map is replaced at every transfer, others
+pass unchanged; maps along a chain through subsystems compose; an Enumeration map works
+on item names. Expected values follow from the FMUs' closed forms: CCounter's
+``count = n0 + steps``, ``b_out = b_in``; Typed's ``i_out = i_in + offset``,
+``b_out = b_in xor invert``."""
+
+from __future__ import annotations
+
+import io
+import re
+import zipfile
+
+import numpy as np
+import pytest
+import sspwriter as w
+
+from orchestrator.errors import SystemStructureError
+from orchestrator.run import run
+
+COUNT = w.connector("count", "output", "Integer")
+
+
+def counter_to_typed(tmp_path, test_fmus, c_fmu, links, through_sub=False, typed=None,
+                     algorithm_stop=0.5):
+    """CCounter ``c`` (count 0, 1, 2, ...) -> Typed ``t`` (or ``sub.t``) by ``links``."""
+    c = w.component("c", "resources/C.fmu", COUNT, w.connector("b_out", "output", "Boolean"))
+    t = w.component("t", "resources/Typed.fmu", w.connector("i_in", "input", "Integer"),
+                    w.connector("b_in", "input", "Boolean"),
+                    w.connector("i_out", "output", "Integer"),
+                    w.connector("b_out", "output", "Boolean"))
+    if through_sub:
+        t = w.system("sub", [t], [w.connection("x", "t.i_in", links.pop("inner", ""))],
+                     system_connectors=[w.connector("x", "input", "Integer")])
+    text = w.ssd(w.system("top", [c, t], links["outer"]), stop=algorithm_stop,
+                 step_annotation=0.1)
+    return w.write_ssp(tmp_path / "m.ssp", {"SystemStructure.ssd": text,
+                                            "resources/C.fmu": c_fmu,
+                                            "resources/Typed.fmu": typed or test_fmus["Typed"]})
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_an_integer_map_replaces_the_values_it_has(tmp_path, test_fmus, c_fmu, algorithm):
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
+        w.connection("c.count", "t.i_in", w.value_map("Integer", [(1, 10), (3, -3)]))]})
+    result = run(ssp, algorithm=algorithm)
+    count = result["c.count"]
+    mapped = np.select([count == 1, count == 3], [10, -3], count)
+    # Jacobi: t sees the count of the step before; Gauss-Seidel (c first): the new one.
+    seen = mapped if algorithm == "gauss-seidel" else np.r_[mapped[0], mapped[:-1]]
+    np.testing.assert_array_equal(result["t.i_out"], seen)
+
+
+def test_maps_compose_along_a_chain_through_a_subsystem(tmp_path, test_fmus, c_fmu):
+    # 1 -> 10 on the way into the subsystem, 10 -> 100 and 2 -> 20 inside it. (The map
+    # of the outer hop was once silently ignored.)
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {
+        "outer": [w.connection("c.count", "sub.x", w.value_map("Integer", [(1, 10)]))],
+        "inner": w.value_map("Integer", [(10, 100), (2, 20)])}, through_sub=True)
+    result = run(ssp, algorithm="gauss-seidel")
+    expected = {0: 0, 1: 100, 2: 20, 3: 3, 4: 4, 5: 5}
+    assert list(result["sub.t.i_out"]) == [expected[int(k)] for k in result["c.count"]]
+
+
+def test_a_boolean_map_inverts_a_signal(tmp_path, test_fmus, c_fmu):
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
+        w.connection("c.b_out", "t.b_in", w.value_map("Boolean", [(False, True),
+                                                                  (True, False)]))]})
+    result = run(ssp, algorithm="gauss-seidel")
+    assert (result["c.b_out"] == 0).all() and (result["t.b_out"] == 1).all()
+
+
+def _enumerated_typed(fmu) -> bytes:
+    """Typed with i_in and i_out of the enumeration Mode (low 1, high 2, off 7)."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                md = data.decode().replace(
+                    "<LogCategories>", '<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
+                    '<Item name="low" value="1"/><Item name="high" value="2"/>'
+                    '<Item name="off" value="7"/></Enumeration></SimpleType>'
+                    "</TypeDefinitions>\n<LogCategories>", 1)
+                for var in ("i_in", "i_out"):
+                    md = re.sub(rf'(name="{var}"[^>]*>\s*)<Integer([^/]*)/>',
+                                r'\1<Enumeration declaredType="Mode"\2/>', md)
+                data = md.encode()
+            zout.writestr(item, data)
+    return out.getvalue()
+
+
+def enum_package(tmp_path, test_fmus, transformation, offset=1):
+    """t1.i_out (= offset: the item of that value) -> t2.i_in, both of enumeration Mode."""
+    fmu = tmp_path / "TypedEnum.fmu"
+    fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
+    def typed(name, params=""):
+        return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
+                           w.connector("i_out", "output", None), params=params)
+    t1 = typed("t1", w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("offset", "Integer", offset)))))
+    text = w.ssd(w.system("top", [t1, typed("t2")],
+                          [w.connection("t1.i_out", "t2.i_in", transformation)]),
+                 stop=0.2, step_annotation=0.1)
+    return w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+
+
+@pytest.mark.parametrize("offset,expected", [(1, 2), (2, 7), (7, 7)])
+def test_an_enumeration_map_works_on_item_names(tmp_path, test_fmus, offset, expected):
+    # low -> high, high -> off; off has no entry and passes.
+    ssp = enum_package(tmp_path, test_fmus, w.value_map("Enumeration", [("low", "high"),
+                                                                        ("high", "off")]),
+                       offset)
+    result = run(ssp, algorithm="gauss-seidel")
+    assert (result["t1.i_out"] == offset).all()
+    assert (result["t2.i_out"] == expected).all()  # t2's offset is 0
+
+
+def test_maps_that_do_not_fit_are_named(tmp_path, test_fmus, c_fmu):
+    ssp = enum_package(tmp_path, test_fmus, w.value_map("Enumeration", [("low", "medium")]))
+    with pytest.raises(SystemStructureError, match=r"t2\.i_in: the mapping takes item low of "
+                                                   r"Mode to 'medium', which is no item of "
+                                                   r"Mode"):
+        run(ssp)
+    ssp = enum_package(tmp_path, test_fmus, w.value_map("Integer", [(1, 5)]))
+    with pytest.raises(SystemStructureError, match=r"takes item low of Mode to 5, which is "
+                                                   r"no item of Mode"):
+        run(ssp)
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
+        w.connection("c.count", "t.i_in", w.value_map("Enumeration", [("a", "b")]))]})
+    with pytest.raises(SystemStructureError, match=r"t\.i_in: EnumerationMappingTransformation "
+                                                   r"on Integer values \(it applies to "
+                                                   r"Enumeration connections\)"):
+        run(ssp)
+
+
+def test_a_map_on_a_parameter_route_is_refused(tmp_path, c_fmu):
+    c = w.component("c", "resources/C.fmu", w.connector("n0", "parameter", "Integer"), COUNT)
+    top = w.system("top", [c], [w.connection("n", "c.n0", w.value_map("Integer", [(1, 2)]))],
+                   system_connectors=[w.connector("n", "parameter", "Integer")],
+                   params=w.bindings(w.binding(values=w.parameter_set(
+                       w.parameter("n", "Integer", 1)))))
+    ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": w.ssd(top, stop=0.2),
+                                           "resources/C.fmu": c_fmu})
+    with pytest.raises(SystemStructureError, match=r"parameter 'n' bound at 'top': an "
+                                                   r"IntegerMappingTransformation on the way "
+                                                   r"from system connector 'n' to c\.n0"):
+        run(ssp, step_size=0.1)
