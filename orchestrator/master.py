@@ -11,7 +11,8 @@ few preallocated arrays, one set per FMI type:
   inputs are fed, in order and untransformed, by one contiguous run of ``values``
   (a chain of vectors ``q[1..6] -> q_ref[1..6]``), its ``fmi2Set*`` reads that run
   of ``values`` directly and nothing is copied. Otherwise ``numpy.take`` gathers
-  them and ``end = factor*start + offset`` is applied, vectorized, where not 1 and 0.
+  them and ``end = factor*start + offset`` is applied, vectorized, where not 1 and 0,
+  and a connection's value map (SSP MappingTransformations) where it has one.
 
 Algorithms (one communication step from ``t_k = t0 + k*h`` to ``t_k+1``, ``k`` an
 integer counter):
