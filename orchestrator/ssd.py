@@ -47,6 +47,8 @@ _VERSION = re.compile(r"[12][.][0-9]+(-.*)?$")
 _schemas: dict[str, etree.XMLSchema] = {}
 
 FMU_TYPE = "application/x-fmu-sharedlibrary"
+#: Component type of a reference to another SSD file (SSP 1.0, TComponent ``type``).
+SSD_TYPE = "application/x-ssp-definition"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
 

@@ -28,23 +28,28 @@ Chains that start at a system connector not fed by any FMU output (e.g. a top-le
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from urllib.parse import quote
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from .config import ComponentConfig, Connection, Location, SystemConfig, VariableRef
+from .errors import SystemStructureError
 from .package import C_IDENTIFIER, Package
 from .ssd import (
     FMU_TYPE,
+    SSD_TYPE,
     ComponentDef,
     ConnectionDef,
     ConnectorDef,
     LinearMap,
+    ParameterBindingDef,
     SsdDocument,
     SystemDef,
     ValueMap,
+    read_ssd,
 )
 from .units import Unit, UnitError, compose, conversion, unit_from_attributes
 
@@ -176,7 +181,8 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
     who = f"component {comp.name}"
     if d.type != FMU_TYPE:
         flat.problem(d.location, f"{who}: unsupported component type {d.type!r} (only "
-                                 f"{FMU_TYPE} FMUs can be run)")
+                                 f"{FMU_TYPE} FMUs and {SSD_TYPE} SSD files of the "
+                                 f"package can be run)")
         return
     if d.implementation == "ModelExchange":
         flat.problem(d.location, f"{who}: implementation 'ModelExchange' is not supported "
@@ -313,9 +319,100 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     flat = Flat(doc, package)
     for p in doc.problems:
         flat.problems.append((_line_of(p), p))
+    _expand(flat, doc.system, (doc.file,))
     _walk(flat, doc.system, ())
     _once_per_process(flat)
     return flat
+
+
+def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...]) -> None:
+    """Replace, in place, every component of type ``application/x-ssp-definition`` (an
+    SSD of the same package) by the system that SSD describes, named as the component;
+    ``chain`` holds the SSD files being expanded (a reference back to one is a cycle)."""
+    for i, element in enumerate(system.elements):
+        if isinstance(element, SystemDef):
+            _expand(flat, element, chain)
+        elif element.type == SSD_TYPE:
+            sub = _referenced_system(flat, element, chain)
+            if sub is None:  # reported: an empty system keeps connections to it quiet
+                sub = SystemDef(element.name, element.connectors, [], [], [],
+                                element.location)
+            system.elements[i] = sub
+
+
+def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
+                       ) -> SystemDef | None:
+    """The system of the SSD ``comp`` references, as an element of its parent: the SSD's
+    own bindings first, then the component's (which rank above them); its relative
+    sources rebased from the SSD's folder; its units added to the document's."""
+    who = f"component {comp.name}"
+    if "#" in comp.source:
+        flat.problem(comp.location, f"{who}: {comp.source!r}: a fragment identifier (a "
+                                    f"system chosen by id) is not supported")
+        return None
+    try:
+        path = flat.package.resolve(comp.source)
+    except ValueError as exc:
+        flat.problem(comp.location, f"{who}: {exc}")
+        return None
+    display = path.relative_to(flat.package.root).as_posix()
+    if display in chain:
+        flat.problem(comp.location, f"{who}: {display} references itself through "
+                                    f"{' -> '.join(chain)} (a cycle of SSD files)")
+        return None
+    if not path.is_file():
+        flat.problem(comp.location, f"{who}: SSD file {comp.source!r} not found in the "
+                                    f"package")
+        return None
+    try:
+        doc = read_ssd(path, display)
+    except SystemStructureError as exc:
+        for p in exc.problems:
+            flat.problems.append((_line_of(p), p))
+        return None
+    for p in doc.problems:
+        flat.problems.append((_line_of(p), p))
+    for name, unit in doc.units.items():
+        known = flat.doc.units.setdefault(name, unit)
+        if known != unit:
+            flat.problem(comp.location, f"{who}: unit {name!r} of {display} differs from "
+                                        f"the one of the same name in {flat.doc.file}")
+    inner = _rebase(flat, doc.system, path.parent, display)
+    for c in comp.connectors.values():
+        theirs = inner.connectors.get(c.name)
+        if theirs is None or theirs.kind != c.kind:
+            flat.problem(c.location, f"{comp.name}.{c.name}: the system of {display} has "
+                                     f"no {c.kind} connector {c.name!r}")
+    sub = SystemDef(comp.name, inner.connectors, [*inner.bindings, *comp.bindings],
+                    inner.elements, inner.connections, comp.location)
+    _expand(flat, sub, (*chain, display))
+    return sub
+
+
+def _rebase(flat: Flat, system: SystemDef, base: Path, display: str) -> SystemDef:
+    """``system`` with its relative sources (components, parameter and mapping files)
+    made relative to the package root, from ``base``, the folder of its SSD."""
+    if base == flat.package.root:
+        return system
+
+    def moved(uri: str | None, loc: Location) -> str | None:
+        if not uri:
+            return uri
+        try:
+            return quote(flat.package.resolve(uri, base).relative_to(
+                flat.package.root).as_posix())
+        except ValueError as exc:
+            flat.problem(loc, f"{display}: {exc}")
+            return uri
+
+    def bindings(items: list[ParameterBindingDef]) -> list[ParameterBindingDef]:
+        return [replace(b, source=moved(b.source, b.location),
+                        mapping_source=moved(b.mapping_source, b.location)) for b in items]
+
+    elements = [_rebase(flat, e, base, display) if isinstance(e, SystemDef)
+                else replace(e, source=moved(e.source, e.location),
+                             bindings=bindings(e.bindings)) for e in system.elements]
+    return replace(system, elements=elements, bindings=bindings(system.bindings))
 
 
 def _once_per_process(flat: Flat) -> None:

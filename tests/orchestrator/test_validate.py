@@ -139,7 +139,8 @@ def test_fmu_missing_without_cosimulation_and_wrong_type(patch_md, make_package,
         at(text, 'NoCS', 'Component') + ": component me: FMU 'resources/NoCS.fmu' does not "
         "support co-simulation (no <CoSimulation> in its modelDescription.xml)",
         at(text, 'x.ssp', 'Component') + ": component sub: unsupported component type "
-        "'application/x-ssp-package' (only application/x-fmu-sharedlibrary FMUs can be run)",
+        "'application/x-ssp-package' (only application/x-fmu-sharedlibrary FMUs and "
+        "application/x-ssp-definition SSD files of the package can be run)",
         at(text, 'ModelExchange', 'Component') + ": component mex: implementation "
         "'ModelExchange' is not supported (this orchestrator runs co-simulation FMUs)",
     ]

@@ -1,0 +1,101 @@
+"""Components that are SSD files of the package (``type="application/x-ssp-definition"``,
+SSP 1.0): the referenced SSD's system takes the component's place, named as the
+component, with its connectors, connections, bindings and units; sources inside it are
+relative to its own folder; the component's bindings rank above the SSD's own."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sspwriter as w
+
+from orchestrator import build
+from orchestrator.errors import SystemStructureError
+from orchestrator.loader import info
+from orchestrator.run import run
+
+SSD_TYPE = "application/x-ssp-definition"
+
+
+def sub_ssd(fmu_source="Gain.fmu", k=2.0):
+    """A system ``in -> g (Gain, k) -> out``, its FMU source relative to its own folder."""
+    gain = w.component("g", fmu_source, w.connector("u", "input"), w.connector("y", "output"),
+                       params=w.bindings(w.binding(values=w.parameter_set(
+                           w.parameter("k", "Real", k)))))
+    return w.ssd(w.system("amp", [gain], [w.connection("in", "g.u"), w.connection("g.y", "out")],
+                          system_connectors=[w.connector("in", "input"),
+                                             w.connector("out", "output")]))
+
+
+def top(source, params="", connectors=("in", "out")):
+    src = w.component("src", "resources/Source.fmu", w.connector("y", "output"),
+                      params=w.bindings(w.binding(values=w.parameter_set(
+                          w.parameter("a", "Real", 1.0)))))
+    kinds = {"in": "input", "out": "output"}
+    amp = w.component("amp", source, *(w.connector(c, kinds.get(c, "input"))
+                                       for c in connectors),
+                      params=params, type_=SSD_TYPE)
+    return w.ssd(w.system("top", [src, amp], [w.connection("src.y", "amp.in")]), stop=0.3,
+                 step_annotation=0.1)
+
+
+def test_an_ssd_component_runs_as_its_system(tmp_path, test_fmus):
+    # The sub-SSD lies in resources/ beside its FMU and names it relative to itself.
+    ssp = w.write_ssp(tmp_path / "p.ssp", {
+        "SystemStructure.ssd": top("resources/amp.ssd"),
+        "resources/amp.ssd": sub_ssd("Gain.fmu", k=2.0),
+        "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]})
+    result = run(ssp, algorithm="gauss-seidel")
+    np.testing.assert_allclose(result["amp.g.y"], 2.0 * result["src.y"], rtol=1e-15)
+    assert info(ssp)["components"]["amp.g"]["fmu"] == "resources/Gain.fmu"
+
+
+def test_the_components_bindings_rank_above_the_ssds_own(tmp_path, test_fmus):
+    binding = w.bindings(w.binding(values=w.parameter_set(w.parameter("g.k", "Real", 5.0))))
+    ssp = w.write_ssp(tmp_path / "p.ssp", {
+        "SystemStructure.ssd": top("resources/amp.ssd", params=binding),
+        "resources/amp.ssd": sub_ssd("Gain.fmu", k=2.0),
+        "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]})
+    assert info(ssp)["components"]["amp.g"]["parameters"]["k"] == 5.0
+    assert info(ssp, parameters={"amp.g.k": 7})["components"]["amp.g"]["parameters"][
+        "k"] == 7.0  # and an override above both
+
+
+@pytest.mark.parametrize("case,files,problem", [
+    ("missing", {}, "component amp: SSD file 'resources/amp.ssd' not found in the package"),
+    ("cycle", {"resources/amp.ssd": None},
+     "component again: resources/amp.ssd references itself through SystemStructure.ssd -> "
+     "resources/amp.ssd (a cycle of SSD files)"),
+    ("connector", {"resources/amp.ssd": "sub"},
+     "amp.extra: the system of resources/amp.ssd has no input connector 'extra'"),
+    ("broken", {"resources/amp.ssd": "<ssd:SystemStructureDescription"},
+     "resources/amp.ssd:1: not well-formed XML"),
+])
+def test_bad_ssd_components_are_named(tmp_path, test_fmus, case, files, problem):
+    content = {"SystemStructure.ssd": top("resources/amp.ssd",
+                                          connectors=("in", "out", "extra")
+                                          if case == "connector" else ("in", "out")),
+               "resources/Source.fmu": test_fmus["Source"],
+               "resources/Gain.fmu": test_fmus["Gain"]}
+    for name, text in files.items():
+        if text is None:  # the sub-SSD holds a component referencing itself
+            text = w.ssd(w.system("amp", [w.component("again", "amp.ssd", type_=SSD_TYPE)],
+                                  system_connectors=[w.connector("in", "input"),
+                                                     w.connector("out", "output")]))
+        elif text == "sub":
+            text = sub_ssd()
+        content[name] = text
+    ssp = w.write_ssp(tmp_path / "p.ssp", content)
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp)
+    assert problem in str(caught.value)
+    assert build.live_instance_count() == 0
+
+
+def test_a_fragment_reference_is_refused(tmp_path, test_fmus):
+    ssp = w.write_ssp(tmp_path / "p.ssp", {
+        "SystemStructure.ssd": top("resources/amp.ssd#variant"),
+        "resources/amp.ssd": sub_ssd(),
+        "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError, match="a fragment identifier"):
+        run(ssp)
