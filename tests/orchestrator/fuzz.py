@@ -46,7 +46,8 @@ HOSTILE = ["", " ", "NaN", "INF", "-INF", "-1", "0", "1e400", "-0", "1e-320", "0
            "true", "false", "2", "1.5", "abc", "a.b", "a..b", ".", "..", "../x",
            "/etc/passwd", "file:///etc/passwd", "http://example.com/x.fmu",
            "resources/missing.fmu", "resources", "resources/", "SystemStructure.ssd",
-           "\u00e9\u00e8", "x" * 5000, "y[1]", "1 2", "\t", "%s%n", "{}", "0.0.0"]
+           "\u00e9\u00e8", "x" * 5000, "y[1]", "1 2", "\t", "%s%n", "{}", "0.0.0",
+           "application/x-ssp-definition", "application/x-ssp-package"]
 
 def _ns(prefix: str) -> str:
     return {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -129,7 +130,9 @@ KINDS = {"kind": ["input", "output", "parameter", "calculatedParameter", "inout"
                        "independent"],
          "variability": ["constant", "fixed", "tunable", "discrete", "continuous"],
          "initial": ["exact", "approx", "calculated"],
-         "suppressUnitConversion": ["true", "false"]}
+         "suppressUnitConversion": ["true", "false"],
+         "type": ["application/x-fmu-sharedlibrary", "application/x-ssp-definition",
+                  "application/x-ssp-package"]}
 NUMBERS = ["0", "-1", "1", "0.5", "1e-12", "1e300", "-1e300", "3", "7", "100000000000"]
 
 
