@@ -8,7 +8,8 @@ import shutil
 
 import fuzz
 
-#: Cases of the fixed set. Each is about 0.1 s; a campaign of 11 300 cases found no bug.
+#: Cases of the fixed set, about 0.1 s each. Campaigns of 18 800 cases in all (the fuzzer
+#: and the orchestrator growing between them) found no bug.
 CASES = 150
 
 
