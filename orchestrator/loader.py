@@ -236,6 +236,9 @@ def info(path: str | os.PathLike, ssd: str | None = None,
             text = f"{c.start} -> {c.end}"
             if (c.factor, c.offset) != (1.0, 0.0):
                 text += f" (x {c.factor:.12g} + {c.offset:.12g})"
+            if c.mapping:
+                pairs = ", ".join(f"{k} -> {v}" for k, v in c.mapping.items())
+                text += f" (values mapped: {pairs})"
             conns.append(text)
         return {
             "source": package.source,

@@ -151,7 +151,7 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
         for end, affine, _edge, _p, maps in trace(flat, key, unit):
             comp = flat.components.get(end[1])
             if maps:
-                return (f"{_a(maps[0].kind)}MappingTransformation on the way from system "
+                return (f"{_a(maps[0][0].kind)}MappingTransformation on the way from system "
                         f"connector {name!r} to {endpoint_name(end)} (not supported for parameter "
                         f"values)")
             if comp is not None:

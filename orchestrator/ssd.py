@@ -323,8 +323,13 @@ def _transformation(parent: etree._Element, display: str,
     for kind, cast in (("Boolean", _bool), ("Integer", int), ("Enumeration", str)):
         elem = parent.find(f"ssc:{kind}MappingTransformation", NS)
         if elem is not None:
-            entries = {cast(e.get("source")): cast(e.get("target"))
-                       for e in elem.findall("ssc:MapEntry", NS)}
+            entries: dict = {}
+            for e in elem.findall("ssc:MapEntry", NS):
+                key, value = cast(e.get("source")), cast(e.get("target"))
+                if entries.get(key, value) != value:
+                    problems.append(f"{_loc(display, e)}: MapEntry source {key!r} is mapped "
+                                    f"twice, to {entries[key]!r} and to {value!r}")
+                entries[key] = value
             return ValueMap(kind, entries)
     return None
 

@@ -122,6 +122,8 @@ class Flat:
     systems: dict[tuple, SystemDef] = field(default_factory=dict)
     edges: list[Edge] = field(default_factory=list)
     problems: list[tuple[int, str]] = field(default_factory=list)
+    ssd_references: int = 0
+    ssd_limit_reported: bool = False
     _out_index: dict[Key, list[Edge]] = field(default_factory=dict, repr=False)
     _index_size: int = field(default=-1, repr=False)
 
@@ -325,6 +327,13 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     return flat
 
 
+#: At most this many SSD components are expanded per system structure, and nested this
+#: deep: a few small files referencing each other twice over would otherwise grow the
+#: system exponentially.
+MAX_SSD_REFERENCES = 1000
+MAX_SSD_DEPTH = 32
+
+
 def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...]) -> None:
     """Replace, in place, every component of type ``application/x-ssp-definition`` (an
     SSD of the same package) by the system that SSD describes, named as the component;
@@ -346,7 +355,15 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     own bindings first, then the component's (which rank above them); its relative
     sources rebased from the SSD's folder; its units added to the document's."""
     who = f"component {comp.name}"
-    if "#" in comp.source:
+    flat.ssd_references += 1
+    if flat.ssd_references > MAX_SSD_REFERENCES or len(chain) > MAX_SSD_DEPTH:
+        if not flat.ssd_limit_reported:
+            flat.problem(comp.location, f"{who}: more than {MAX_SSD_REFERENCES} SSD "
+                                        f"components, or nested more than {MAX_SSD_DEPTH} "
+                                        f"deep")
+            flat.ssd_limit_reported = True
+        return None
+    if "#" in comp.source or "?" in comp.source:
         flat.problem(comp.location, f"{who}: {comp.source!r}: a fragment identifier (a "
                                     f"system chosen by id) is not supported")
         return None
@@ -360,7 +377,12 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
         flat.problem(comp.location, f"{who}: {display} references itself through "
                                     f"{' -> '.join(chain)} (a cycle of SSD files)")
         return None
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as exc:  # a name too long for the file system, say
+        flat.problem(comp.location, f"{who}: SSD file {comp.source!r}: {exc.strerror}")
+        return None
+    if not found:
         flat.problem(comp.location, f"{who}: SSD file {comp.source!r} not found in the "
                                     f"package")
         return None
@@ -380,10 +402,18 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     inner = _rebase(flat, doc.system, path.parent, display)
     for c in comp.connectors.values():
         theirs = inner.connectors.get(c.name)
-        if theirs is None or theirs.kind != c.kind:
+        if theirs is None:
             flat.problem(c.location, f"{comp.name}.{c.name}: the system of {display} has "
-                                     f"no {c.kind} connector {c.name!r}")
-    sub = SystemDef(comp.name, inner.connectors, [*inner.bindings, *comp.bindings],
+                                     f"no connector {c.name!r}")
+        elif theirs.kind != c.kind or (c.type and theirs.type and c.type != theirs.type):
+            flat.problem(c.location, f"{comp.name}.{c.name}: declared {c.kind} {c.type or ''}"
+                                     f", but the system of {display} has it as "
+                                     f"{theirs.kind} {theirs.type or ''}".rstrip())
+    # The component's connectors are its interface (all of the system's if it declares
+    # none), with the referenced system's definitions.
+    interface = {n: d for n, d in inner.connectors.items()
+                 if not comp.connectors or n in comp.connectors}
+    sub = SystemDef(comp.name, interface, [*inner.bindings, *comp.bindings],
                     inner.elements, inner.connections, comp.location)
     _expand(flat, sub, (*chain, display))
     return sub
@@ -398,11 +428,12 @@ def _rebase(flat: Flat, system: SystemDef, base: Path, display: str) -> SystemDe
     def moved(uri: str | None, loc: Location) -> str | None:
         if not uri:
             return uri
-        try:
-            return quote(flat.package.resolve(uri, base).relative_to(
-                flat.package.root).as_posix())
+        cut = min((i for i in (uri.find("#"), uri.find("?")) if i >= 0), default=len(uri))
+        try:  # a fragment or query stays, for the checks that refuse them
+            return quote(flat.package.resolve(uri[:cut], base).relative_to(
+                flat.package.root).as_posix()) + uri[cut:]
         except ValueError as exc:
-            flat.problem(loc, f"{display}: {exc}")
+            flat.problem(loc, str(exc))
             return uri
 
     def bindings(items: list[ParameterBindingDef]) -> list[ParameterBindingDef]:
@@ -482,7 +513,7 @@ def endpoint_name(key: Key) -> str:
 
 
 def trace(flat: Flat, start: Key, start_unit: str | None,
-          ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple[ValueMap, ...]]]:
+          ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple]]:
     """Follow connections from ``start`` through system connectors to FMU variables.
 
     Parameters
@@ -499,7 +530,7 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
     list of tuple
         ``(end key, (factor, offset), last edge, problems, value maps)`` per component
         endpoint reached; problems of unit conversions along the way; the
-        ``ssc:*MappingTransformation`` of the hops, in order.
+        ``ssc:*MappingTransformation`` of the hops with their locations, in order.
     """
     results = []
     stack = [(start, start_unit, (1.0, 0.0), [], frozenset([start]), ())]
@@ -511,7 +542,8 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
                                  f"{endpoint_name(edge.end)}: {problem}"] if problem else [])
             total = compose(affine, hop)
             t = edge.definition.transformation
-            hop_maps = (*maps, t) if isinstance(t, ValueMap) else maps
+            hop_maps = (*maps, (t, edge.definition.location)) if isinstance(t, ValueMap) \
+                else maps
             if edge.end[0] == "c":
                 results.append((edge.end, total, edge, probs, hop_maps))
             elif edge.end in seen:
@@ -546,26 +578,28 @@ _MAPS_FOR = {"Boolean": ("Boolean",), "Integer": ("Integer",),
              "Enumeration": ("Integer", "Enumeration")}
 
 
-def _value_table(flat: Flat, loc: Location, maps: tuple[ValueMap, ...],
+def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
                  source: ModelVariable, target: ModelVariable, end_name: str,
-                 ) -> dict[int, int] | None:
+                 loc: Location) -> dict[int, int] | None:
     """The connection's value maps composed into one table, source raw value -> target
     raw value (the FMI integers; Booleans as 0/1); values it lacks pass unchanged.
 
-    An Enumeration chain is tabulated over the source type's items, mapped by item name
-    (Enumeration maps) or value (Integer maps), each result checked to be an item of the
-    target type. None (and a problem) when a map does not fit the connection's type.
+    An Enumeration connection is tabulated over the source type's items: an item passes
+    by value, as FMI enumerations do, unless an Enumeration map names it (then the name
+    it maps to gives the value) or an Integer map has its value; each result must be an
+    item of the target type, and every map entry must name an item (or value) of the
+    source or target type. None (and a problem, at the map's hop) when a map does not fit.
     """
     kind = fmi_type(target)
-    for m in maps:
+    for m, where in maps:
         if m.kind not in _MAPS_FOR.get(kind, ()):
             fits = " and ".join(k for k, takes in _MAPS_FOR.items() if m.kind in takes)
-            flat.problem(loc, f"{end_name}: {m.kind}MappingTransformation on {kind} values "
-                              f"(it applies to {fits} connections)")
+            flat.problem(where, f"{end_name}: {m.kind}MappingTransformation on {kind} values "
+                                f"(it applies to {fits} connections)")
             return None
     if kind != "Enumeration":
         table: dict = {}
-        for m in maps:  # compose: every key seen so far, then the new keys
+        for m, _ in maps:  # compose: every key seen so far, then the new keys
             table = {k: m.entries.get(v, v) for k, v in table.items()}
             for k, v in m.entries.items():
                 table.setdefault(k, v)
@@ -573,28 +607,37 @@ def _value_table(flat: Flat, loc: Location, maps: tuple[ValueMap, ...],
     if source.declaredType is None or target.declaredType is None:
         flat.problem(loc, f"{end_name}: an Enumeration without its declared type")
         return None
-    src = {i.name: int(i.value) for i in source.declaredType.items}
-    dst = {i.name: int(i.value) for i in target.declaredType.items}
-    by_value = {v: n for n, v in src.items()}
+    src_type, dst_type = source.declaredType, target.declaredType
+    src = {i.name: int(i.value) for i in src_type.items}
+    dst = {i.name: int(i.value) for i in dst_type.items}
+    names = {**{v: n for n, v in dst.items()}, **{v: n for n, v in src.items()}}
+    for m, where in maps:
+        known = set(src) | set(dst) if m.kind == "Enumeration" else set(names)
+        for key in m.entries:
+            if key not in known:
+                flat.problem(where, f"{end_name}: MapEntry source {key!r} is no item of "
+                                    f"{src_type.name} or {dst_type.name}")
+                return None
     table = {}
-    for value, name in by_value.items():
-        current: int | str = value
-        for m in maps:
+    for name, value in src.items():
+        current = value
+        for m, where in maps:
             if m.kind == "Integer":
-                number = current if isinstance(current, int) else dst.get(current)
-                current = m.entries.get(number, number)
-            else:
-                label = current if isinstance(current, str) else (
-                    by_value.get(current) if current in by_value else current)
-                current = m.entries.get(label, label)
-        final = current if isinstance(current, int) else dst.get(current)
-        if final is None or final not in dst.values():
-            flat.problem(loc, f"{end_name}: the mapping takes item {name} of "
-                              f"{source.declaredType.name} to {current!r}, which is no item "
-                              f"of {target.declaredType.name}")
+                current = int(m.entries.get(current, current))
+            elif names.get(current) in m.entries:
+                label = m.entries[names[current]]
+                current = dst.get(label, src.get(label))
+                if current is None:
+                    flat.problem(where, f"{end_name}: the mapping takes item {name} of "
+                                        f"{src_type.name} to {label!r}, which is no item "
+                                        f"of {dst_type.name}")
+                    return None
+        if current not in dst.values():
+            flat.problem(loc, f"{end_name}: item {name} of {src_type.name} (value {value}) "
+                              f"arrives as {current}, which is no item of {dst_type.name}")
             return None
-        if final != value:
-            table[value] = final
+        if current != value:
+            table[value] = current
     return table
 
 
@@ -634,18 +677,20 @@ def connections(flat: Flat) -> list[Connection]:
                              f"variable (it must be an input); connected from {start_name}")
                 continue
             loc = edge.definition.location
-            if not _check_types(flat, edge, var, target[1], start_name, end_name,
-                                (factor, offset)):
-                continue
-            table = _value_table(flat, loc, maps, var, target[1], end_name) if maps else {}
-            if table is None:
-                continue
             if end in sources:
                 other, _ = sources[end]
                 flat.problem(loc, f"{end_name}: connected from {other} and from "
                                   f"{start_name} (an input takes one source)")
                 continue
             sources[end] = (start_name, loc)
+            if not _check_types(flat, edge, var, target[1], start_name, end_name,
+                                (factor, offset)):
+                continue
+            table = {}
+            if maps or fmi_type(target[1]) == "Enumeration":
+                table = _value_table(flat, maps, var, target[1], end_name, loc)
+            if table is None:
+                continue
             result.append(Connection(VariableRef(comp.name, start[2]),
                                      VariableRef(end[1], end[2]), factor, offset, loc,
                                      table or None))

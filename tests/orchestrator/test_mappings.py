@@ -16,6 +16,7 @@ import pytest
 import sspwriter as w
 
 from orchestrator.errors import SystemStructureError
+from orchestrator.loader import info
 from orchestrator.run import run
 
 COUNT = w.connector("count", "output", "Integer")
@@ -44,6 +45,7 @@ def test_an_integer_map_replaces_the_values_it_has(tmp_path, test_fmus, c_fmu, a
     ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
         w.connection("c.count", "t.i_in", w.value_map("Integer", [(1, 10), (3, -3)]))]})
     result = run(ssp, algorithm=algorithm)
+    assert info(ssp)["connections"] == ["c.count -> t.i_in (values mapped: 1 -> 10, 3 -> -3)"]
     count = result["c.count"]
     mapped = np.select([count == 1, count == 3], [10, -3], count)
     # Jacobi: t sees the count of the step before; Gauss-Seidel (c first): the new one.
@@ -123,9 +125,14 @@ def test_maps_that_do_not_fit_are_named(tmp_path, test_fmus, c_fmu):
                                                    r"Mode"):
         run(ssp)
     ssp = enum_package(tmp_path, test_fmus, w.value_map("Integer", [(1, 5)]))
-    with pytest.raises(SystemStructureError, match=r"takes item low of Mode to 5, which is "
-                                                   r"no item of Mode"):
+    with pytest.raises(SystemStructureError, match=r"t2\.i_in: item low of Mode \(value 1\) "
+                                                   r"arrives as 5, which is no item of Mode"):
         run(ssp)
+    ssp = enum_package(tmp_path, test_fmus, w.value_map("Enumeration", [("hihg", "off")]))
+    text = (tmp_path / "e.ssp")
+    with pytest.raises(SystemStructureError, match=r"t2\.i_in: MapEntry source 'hihg' is no "
+                                                   r"item of Mode or Mode"):
+        run(text)
     ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
         w.connection("c.count", "t.i_in", w.value_map("Enumeration", [("a", "b")]))]})
     with pytest.raises(SystemStructureError, match=r"t\.i_in: EnumerationMappingTransformation "
@@ -146,3 +153,23 @@ def test_a_map_on_a_parameter_route_is_refused(tmp_path, c_fmu):
                                                    r"IntegerMappingTransformation on the way "
                                                    r"from system connector 'n' to c\.n0"):
         run(ssp, step_size=0.1)
+
+
+def test_a_map_entry_given_twice_with_two_targets_is_named(tmp_path, test_fmus, c_fmu):
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
+        w.connection("c.count", "t.i_in", w.value_map("Integer", [(1, 10), (1, 20)]))]})
+    with pytest.raises(SystemStructureError, match=r"<MapEntry>: MapEntry source 1 is mapped "
+                                                   r"twice, to 10 and to 20"):
+        run(ssp)
+
+
+def test_a_map_problem_is_named_at_the_hop_that_holds_the_map(tmp_path, test_fmus, c_fmu):
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {
+        "outer": [w.connection("c.count", "sub.x", w.value_map("Boolean", [(True, False)]))]},
+        through_sub=True)
+    with zipfile.ZipFile(ssp) as archive:
+        text = archive.read("SystemStructure.ssd").decode()
+    line = w.line_of(text, 'startElement="c"')
+    with pytest.raises(SystemStructureError, match=rf"SystemStructure\.ssd:{line} <Connection>: "
+                                                   r"sub\.t\.i_in: BooleanMappingTransformation"):
+        run(ssp)

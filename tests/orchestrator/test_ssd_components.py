@@ -67,7 +67,7 @@ def test_the_components_bindings_rank_above_the_ssds_own(tmp_path, test_fmus):
      "component again: resources/amp.ssd references itself through SystemStructure.ssd -> "
      "resources/amp.ssd (a cycle of SSD files)"),
     ("connector", {"resources/amp.ssd": "sub"},
-     "amp.extra: the system of resources/amp.ssd has no input connector 'extra'"),
+     "amp.extra: the system of resources/amp.ssd has no connector 'extra'"),
     ("broken", {"resources/amp.ssd": "<ssd:SystemStructureDescription"},
      "resources/amp.ssd:1: not well-formed XML"),
 ])
@@ -98,4 +98,44 @@ def test_a_fragment_reference_is_refused(tmp_path, test_fmus):
         "resources/amp.ssd": sub_ssd(),
         "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]})
     with pytest.raises(SystemStructureError, match="a fragment identifier"):
+        run(ssp)
+
+
+def test_a_connector_declared_otherwise_than_the_systems_is_named(tmp_path, test_fmus):
+    text = top("resources/amp.ssd").replace(
+        '<ssd:Connector name="out" kind="output"><ssc:Real/>',
+        '<ssd:Connector name="out" kind="output"><ssc:Integer/>')
+    ssp = w.write_ssp(tmp_path / "p.ssp", {
+        "SystemStructure.ssd": text, "resources/amp.ssd": sub_ssd(),
+        "resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError, match=r"amp\.out: declared output Integer, but "
+                                                   r"the system of resources/amp\.ssd has it "
+                                                   r"as output Real"):
+        run(ssp)
+
+
+def test_a_fragment_in_a_referenced_ssd_of_a_subfolder_is_refused_too(tmp_path, test_fmus):
+    inner = w.ssd(w.system("amp", [w.component("deeper", "amp2.ssd#v", type_=SSD_TYPE)],
+                           system_connectors=[w.connector("in", "input"),
+                                              w.connector("out", "output")]))
+    ssp = w.write_ssp(tmp_path / "p.ssp", {
+        "SystemStructure.ssd": top("resources/amp.ssd"), "resources/amp.ssd": inner,
+        "resources/amp2.ssd": sub_ssd(), "resources/Source.fmu": test_fmus["Source"],
+        "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError, match=r"component deeper: 'resources/amp2\.ssd#v'"
+                                                   r": a fragment identifier"):
+        run(ssp)
+
+
+def test_references_that_multiply_are_stopped(tmp_path, test_fmus):
+    # Each level holds two components of the next: 2^n systems for n small files.
+    files = {"SystemStructure.ssd": top("resources/l0.ssd", connectors=()),
+             "resources/Source.fmu": test_fmus["Source"]}
+    for level in range(12):
+        twice = [w.component(f"x{i}", f"l{level + 1}.ssd", type_=SSD_TYPE) for i in (1, 2)]
+        files[f"resources/l{level}.ssd"] = w.ssd(w.system(f"l{level}", twice))
+    files["resources/l12.ssd"] = w.ssd(w.system("leaf", []))
+    ssp = w.write_ssp(tmp_path / "p.ssp", files)
+    with pytest.raises(SystemStructureError, match=r"more than 1000 SSD components, or nested "
+                                                   r"more than 32 deep"):
         run(ssp)
