@@ -8,7 +8,7 @@ import shutil
 
 import fuzz
 
-#: Cases of the fixed set, about 0.1 s each. Campaigns of 18 800 cases in all (the fuzzer
+#: Cases of the fixed set, about 0.1 s each. Campaigns of 20 300 cases in all (the fuzzer
 #: and the orchestrator growing between them) found no bug.
 CASES = 150
 
