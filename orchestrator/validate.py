@@ -321,7 +321,7 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     flat = Flat(doc, package)
     for p in doc.problems:
         flat.problems.append((_line_of(p), p))
-    _expand(flat, doc.system, (doc.file,))
+    _expand(flat, doc.system, (doc.file,), ())
     _walk(flat, doc.system, ())
     _once_per_process(flat)
     return flat
@@ -334,15 +334,16 @@ MAX_SSD_REFERENCES = 1000
 MAX_SSD_DEPTH = 32
 
 
-def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...]) -> None:
+def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...], path: tuple) -> None:
     """Replace, in place, every component of type ``application/x-ssp-definition`` (an
     SSD of the same package) by the system that SSD describes, named as the component;
-    ``chain`` holds the SSD files being expanded (a reference back to one is a cycle)."""
+    ``chain`` holds the SSD files being expanded (a reference back to one is a cycle),
+    ``path`` the names of the systems around ``system`` (for flattened names)."""
     for i, element in enumerate(system.elements):
         if isinstance(element, SystemDef):
-            _expand(flat, element, chain)
+            _expand(flat, element, chain, (*path, element.name))
         elif element.type == SSD_TYPE:
-            sub = _referenced_system(flat, element, chain)
+            sub = _referenced_system(flat, element, chain, path)
             if sub is None:  # reported: an empty system keeps connections to it quiet
                 sub = SystemDef(element.name, element.connectors, [], [], [],
                                 element.location)
@@ -350,11 +351,12 @@ def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...]) -> None:
 
 
 def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
-                       ) -> SystemDef | None:
+                       systems: tuple) -> SystemDef | None:
     """The system of the SSD ``comp`` references, as an element of its parent: the SSD's
     own bindings first, then the component's (which rank above them); its relative
     sources rebased from the SSD's folder; its units added to the document's."""
-    who = f"component {comp.name}"
+    full = ".".join((*systems, comp.name))
+    who = f"component {full}"
     flat.ssd_references += 1
     if flat.ssd_references > MAX_SSD_REFERENCES or len(chain) > MAX_SSD_DEPTH:
         if not flat.ssd_limit_reported:
@@ -403,10 +405,10 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     for c in comp.connectors.values():
         theirs = inner.connectors.get(c.name)
         if theirs is None:
-            flat.problem(c.location, f"{comp.name}.{c.name}: the system of {display} has "
+            flat.problem(c.location, f"{full}.{c.name}: the system of {display} has "
                                      f"no connector {c.name!r}")
         elif theirs.kind != c.kind or (c.type and theirs.type and c.type != theirs.type):
-            flat.problem(c.location, f"{comp.name}.{c.name}: declared {c.kind} {c.type or ''}"
+            flat.problem(c.location, f"{full}.{c.name}: declared {c.kind} {c.type or ''}"
                                      f", but the system of {display} has it as "
                                      f"{theirs.kind} {theirs.type or ''}".rstrip())
     # The component's connectors are its interface (all of the system's if it declares
@@ -415,7 +417,7 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
                  if not comp.connectors or n in comp.connectors}
     sub = SystemDef(comp.name, interface, [*inner.bindings, *comp.bindings],
                     inner.elements, inner.connections, comp.location)
-    _expand(flat, sub, (*chain, display))
+    _expand(flat, sub, (*chain, display), (*systems, comp.name))
     return sub
 
 

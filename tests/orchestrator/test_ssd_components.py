@@ -64,7 +64,7 @@ def test_the_components_bindings_rank_above_the_ssds_own(tmp_path, test_fmus):
 @pytest.mark.parametrize("case,files,problem", [
     ("missing", {}, "component amp: SSD file 'resources/amp.ssd' not found in the package"),
     ("cycle", {"resources/amp.ssd": None},
-     "component again: resources/amp.ssd references itself through SystemStructure.ssd -> "
+     "component amp.again: resources/amp.ssd references itself through SystemStructure.ssd -> "
      "resources/amp.ssd (a cycle of SSD files)"),
     ("connector", {"resources/amp.ssd": "sub"},
      "amp.extra: the system of resources/amp.ssd has no connector 'extra'"),
@@ -122,7 +122,7 @@ def test_a_fragment_in_a_referenced_ssd_of_a_subfolder_is_refused_too(tmp_path, 
         "SystemStructure.ssd": top("resources/amp.ssd"), "resources/amp.ssd": inner,
         "resources/amp2.ssd": sub_ssd(), "resources/Source.fmu": test_fmus["Source"],
         "resources/Gain.fmu": test_fmus["Gain"]})
-    with pytest.raises(SystemStructureError, match=r"component deeper: 'resources/amp2\.ssd#v'"
+    with pytest.raises(SystemStructureError, match=r"component amp\.deeper: 'resources/amp2\.ssd#v'"
                                                    r": a fragment identifier"):
         run(ssp)
 
