@@ -117,7 +117,9 @@ class ModelInfo:
         return [v for v in self.variables.values() if v.causality == causality]
 
 
-def _parse_start(type_name: str, text: str | None):
+def parse_start(type_name: str, text: str | None):
+    """A modelDescription ``start`` text as a value of FMI type ``type_name`` (pass
+    ``Integer`` for an Enumeration: its value); None without a start."""
     if text is None:
         return None
     if type_name == "Real":
@@ -179,7 +181,7 @@ def read_model_info(fmu: str | Path) -> ModelInfo:
             type=type_name,
             causality=v.causality or "local",
             variability=v.variability or "continuous",
-            start=_parse_start(type_name, v.start),
+            start=parse_start(type_name, v.start),
             dependencies=deps.get(v.name),
             unit=v.unit,
         )

@@ -19,6 +19,7 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from .build import parse_start
 from .config import Experiment, SystemConfig
 from .errors import SystemStructureError
 from .package import Limits, Package, open_package
@@ -228,7 +229,9 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "fmu": c.fmu.relative_to(package.root).as_posix(),
                 "parameters": {v.name: c.parameters[v.name] for v in listed
                                if v.name in c.parameters},
-                "defaults": {v.name: _start(v) for v in listed if v.name not in c.parameters},
+                "defaults": {v.name: parse_start("Integer" if v.type == "Enumeration"
+                                                 else v.type, v.start)
+                             for v in listed if v.name not in c.parameters},
                 "units": {k: u for k, u in units.items() if u and u != "1"},
                 "order": [v.name for v in listed]}
         conns = []
@@ -250,21 +253,6 @@ def info(path: str | os.PathLike, ssd: str | None = None,
             "components": components,
             "connections": conns,
         }
-
-
-def _start(var) -> bool | int | float | str | None:
-    """A variable's start value typed as the FMUs receive it (None: no start)."""
-    text = var.start
-    if text is None or var.type == "String":
-        return text
-    if var.type == "Real":
-        return float(text)
-    if var.type == "Boolean":
-        return text.strip().lower() in ("true", "1")
-    try:
-        return int(text)
-    except ValueError:
-        return text
 
 
 def format_info(description: dict) -> str:
