@@ -63,6 +63,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from scenarios import cosim_libcosim, monolithic  # noqa: E402
+from scenarios.experiments import (  # noqa: E402
+    PLACEMENT_TWO_PROCESSES as PLACEMENT,
+)
 from scenarios.experiments import STEP_SIZE, STOP_TIME, experiment  # noqa: E402
 
 SCHEMES = ("position", "direct_force", "impedance", "admittance")
@@ -292,35 +295,47 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
     n = round(stop / STEP_SIZE)
     lines = [f"whole run of {PROFILED} ({stop:g} s at {STEP_SIZE * 1e3:g} ms, {n} steps, "
              f"Jacobi), best of {repeats}:",
-             f"  {'mode':38s} {'wall s':>7s} {'cpu s':>7s} {'RTF':>6s} {'us/step':>8s}"]
+             f"  {'mode':42s} {'wall s':>7s} {'cpu s':>7s} {'RTF':>6s} {'us/step':>8s}"]
     with tempfile.TemporaryDirectory(prefix="bench_whole_run_") as tmp:
         csv = Path(tmp) / "results.csv"
+        two = dict(jobs=2, placement=PLACEMENT)
         modes = (("in memory (no CSV)", contextlib.nullcontext, dict(in_memory=True)),
+                 ("in memory, 2 processes", contextlib.nullcontext,
+                  dict(in_memory=True, **two)),
+                 ("in memory, 2 processes, placement dealt", contextlib.nullcontext,
+                  dict(in_memory=True, jobs=2)),
                  ("CSV, writer process (default)", contextlib.nullcontext,
                   dict(output=csv, in_memory=False)),
+                 ("CSV, writer process, 2 processes", contextlib.nullcontext,
+                  dict(output=csv, in_memory=False, **two)),
                  ("CSV, formatted in-process", inline_csv, dict(output=csv, in_memory=False)))
-        for label, context, options in modes:
-            best_wall = best_cpu = float("inf")
-            for _ in range(repeats):
+        command = [sys.executable, "-m", "orchestrator", "run", str(ssp), "--ssd",
+                   experiment(PROFILED).ssd, "--stop-time", repr(stop), "--output", str(csv),
+                   "--no-progress", "--quiet"]
+        places = [a for name, k in PLACEMENT.items() for a in ("--place", f"{name}={k}")]
+        commands = (("command line (python -m orchestrator)", command),
+                    ("command line, --jobs 2", command + ["--jobs", "2", *places]))
+        best = {label: (float("inf"), float("inf")) for label, *_ in modes + commands}
+        # Repeats outermost: every mode sees the same machine load, in turn.
+        for _ in range(repeats):
+            for label, context, options in modes:
                 with context():
                     w0, c0 = time.perf_counter(), time.process_time()
                     run(ssp, ssd=experiment(PROFILED).ssd, stop_time=stop,
                         step_size=STEP_SIZE, algorithm="jacobi", **options)
-                    best_wall = min(best_wall, time.perf_counter() - w0)
-                    best_cpu = min(best_cpu, time.process_time() - c0)
-            lines.append(f"  {label:38s} {best_wall:7.2f} {best_cpu:7.2f} "
-                         f"{stop / best_wall:6.2f} {1e6 * best_wall / n:8.0f}")
-        command = [sys.executable, "-m", "orchestrator", "run", str(ssp), "--ssd",
-                   experiment(PROFILED).ssd, "--stop-time", repr(stop), "--output", str(csv),
-                   "--no-progress", "--quiet"]
-        best_wall = float("inf")
-        for _ in range(repeats):
-            w0 = time.perf_counter()
-            subprocess.run(command, cwd=REPO, check=True, capture_output=True,
-                           env={**os.environ, "PYTHONPATH": str(REPO)})
-            best_wall = min(best_wall, time.perf_counter() - w0)
-        lines.append(f"  {'command line (python -m orchestrator)':38s} {best_wall:7.2f} "
-                     f"{'-':>7s} {stop / best_wall:6.2f} {1e6 * best_wall / n:8.0f}")
+                    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+                best[label] = (min(best[label][0], wall), min(best[label][1], cpu))
+            for label, argv in commands:
+                w0 = time.perf_counter()
+                subprocess.run(argv, cwd=REPO, check=True, capture_output=True,
+                               env={**os.environ, "PYTHONPATH": str(REPO)})
+                best[label] = (min(best[label][0], time.perf_counter() - w0), float("nan"))
+        for label, (wall, cpu) in best.items():
+            cpu_text = f"{cpu:7.2f}" if cpu == cpu else f"{'-':>7s}"
+            lines.append(f"  {label:42s} {wall:7.2f} {cpu_text} {stop / wall:6.2f} "
+                         f"{1e6 * wall / n:8.0f}")
+        lines.append(f"  (2 processes: --place {' '.join(f'{k}={v}' for k, v in PLACEMENT.items())}"
+                     "; cpu s is this process's only)")
     return "\n".join(lines)
 
 

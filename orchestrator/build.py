@@ -488,8 +488,8 @@ def unpacked_fmu(fmu: str | Path, model: ModelInfo) -> Path:
 
 
 def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None,
-                logging_on: bool = True,
-                release_gil: bool = False) -> dict[str, FmuSlave]:
+                logging_on: bool = True, release_gil: bool = False, jobs: int = 1,
+                placement: dict[str, int] | None = None, pool=None) -> dict[str, FmuSlave]:
     """Instantiate every component, each FMU extracted once per process (:func:`unpacked_fmu`).
 
     Parameters
@@ -500,6 +500,16 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
         Already read modelDescriptions, by component name.
     logging_on, release_gil : bool
         See :meth:`FmuSlave.create`.
+    jobs : int
+        Processes of the run: with ``jobs > 1`` the components placed in processes
+        ``1..jobs-1`` are instantiated in worker processes (:mod:`orchestrator.parallel`)
+        and come back as :class:`~orchestrator.parallel.ProxySlave`.
+    placement : dict of str to int, optional
+        Process of a component (0 the master); the others are dealt out in order
+        (:func:`orchestrator.parallel.place`).
+    pool : orchestrator.parallel.WorkerPool, optional
+        Workers started before (so that they start up while the package loads); by
+        default they are started here.
 
     Returns
     -------
@@ -511,15 +521,30 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
     SimulationError, PackageError, SystemStructureError
         On the first component that cannot be built; the ones built before are freed.
     """
+    from orchestrator.parallel import WorkerPool, place
+
+    processes = place(list(config.components), jobs, placement)
     slaves: dict[str, FmuSlave] = {}
     try:
+        if pool is None and any(processes.values()):
+            pool = WorkerPool(jobs - 1)
         for name, component in config.components.items():
             fmu = Path(component.fmu)
             model = (models or {}).get(name) or read_model_info(fmu)
-            slaves[name] = FmuSlave.create(name, model, unpacked_fmu(fmu, model),
-                                           logging_on=logging_on, release_gil=release_gil)
+            where = unpacked_fmu(fmu, model)
+            if processes[name]:
+                slaves[name] = pool.proxy(processes[name], name, model, where,
+                                          logging_on=logging_on, release_gil=release_gil)
+                _LIVE.add(id(slaves[name]))
+            else:
+                slaves[name] = FmuSlave.create(name, model, where, logging_on=logging_on,
+                                               release_gil=release_gil)
+        if pool is not None:
+            pool.collect()
     except BaseException:
         for slave in slaves.values():
             slave.free()
+        if pool is not None:
+            pool.close()
         raise
     return slaves

@@ -58,6 +58,36 @@ class _SetAction(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+class _PlaceAction(argparse.Action):
+    """``--place COMPONENT=K``, repeatable, into a dict; a component given twice is an error."""
+
+    def __call__(self, parser, namespace, text, option_string=None):
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        try:
+            process = int(value)
+        except ValueError:
+            process = -1
+        if not sep or not name or process < 0:
+            parser.error(f"argument --place: expected COMPONENT=K with K a process number "
+                         f"(0, 1, ...), got {text!r}")
+        places = dict(getattr(namespace, self.dest) or {})
+        if name in places:
+            parser.error(f"argument --place: {name} is placed twice")
+        places[name] = process
+        setattr(namespace, self.dest, places)
+
+
 def add_override_arguments(parser: argparse.ArgumentParser) -> None:
     """``--parameter-set FILE.ssv`` and ``--set NAME=VALUE``; :func:`overrides` reads them."""
     parser.add_argument("--parameter-set", metavar="SSV", action="append", default=[],
@@ -124,6 +154,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="recorded variables, glob patterns on <component>.<variable> "
                           "(* any text, ? one character, brackets literal: "
                           "'irb2000.q[*]'); default: every output")
+    run.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1,
+                     help="processes stepping the FMUs (Jacobi only; default 1): N > 1 "
+                          "starts N-1 worker processes and steps their components at the "
+                          "same time as this one's; the results are the same to the bit. "
+                          "Each process keeps a core busy while the run lasts")
+    run.add_argument("--place", metavar="COMPONENT=K", action=_PlaceAction, default={},
+                     help="run COMPONENT in process K (0 this one, 1..N-1 the workers); "
+                          "repeatable; the components not placed are dealt out in SSD "
+                          "order, starting with the last worker. Balance the processes' "
+                          "work (see --timing) for the best speed")
     run.add_argument("--no-progress", action="store_true",
                      help="no progress bar (it is shown only when stderr is a terminal)")
     run.add_argument("--quiet", "-q", action="store_true", help="no summary line")
@@ -151,6 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
 def _run(args: argparse.Namespace) -> int:
     from orchestrator.run import run
 
+    if args.jobs > 1 and args.algorithm != "jacobi":
+        build_parser().error(f"--jobs {args.jobs} needs --algorithm jacobi (Gauss-Seidel "
+                             "steps one component after the other)")
+    if args.place and args.jobs == 1:
+        build_parser().error("--place needs --jobs N with N > 1")
+
     bar = None
     progress = None
     if not args.no_progress and sys.stderr.isatty():
@@ -169,12 +215,14 @@ def _run(args: argparse.Namespace) -> int:
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
                 output=args.output, record=args.record, in_memory=False, progress=progress,
-                **overrides(args))
+                jobs=args.jobs, placement=args.place, **overrides(args))
     finally:
         if bar is not None:
             bar.close()
     if not args.quiet:
-        print(f"wrote {args.output} ({args.algorithm}, {time.perf_counter() - started:.2f} s)")
+        processes = f", {args.jobs} processes" if args.jobs > 1 else ""
+        print(f"wrote {args.output} ({args.algorithm}{processes}, "
+              f"{time.perf_counter() - started:.2f} s)")
     return 0
 
 

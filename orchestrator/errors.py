@@ -37,6 +37,7 @@ class SimulationError(SspError):
 
     def __init__(self, message: str, component: str | None = None, time: float | None = None,
                  log: list[str] | None = None):
+        self.message = message
         self.component = component
         self.time = time
         self.log = list(log or [])

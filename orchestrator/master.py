@@ -63,6 +63,7 @@ from orchestrator.build import BUFFER_DTYPES, FMI2_FATAL, ModelInfo, status_name
 from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
+from orchestrator.parallel import RAISED, STEP, WorkerError
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 LOOP_MODES = ("error", "iterate")
@@ -237,6 +238,8 @@ class _Port:
     stepper: Callable[[float, float, int], int]
     getter: Callable[[], int] | None
     inputs: list[np.ndarray]
+    set_calls: list[Callable[[], int]]
+    get_calls: list[Callable[[], int]]
 
 
 class Master:
@@ -287,6 +290,14 @@ class Master:
             raise SystemStructureError([f"no slave for component {name!r}" for name in missing],
                                        config.source)
         self.models = {name: self.slaves[name].model for name in config.components}
+        pools = {id(p): p for p in (getattr(s, "pool", None) for s in self.slaves.values())
+                 if p is not None}
+        if len(pools) > 1:
+            raise ValueError("the slaves come from more than one worker pool")
+        self._pool = next(iter(pools.values()), None)
+        if self._pool is not None and algorithm != "jacobi":
+            raise ValueError("components in worker processes (jobs > 1) need the Jacobi "
+                             "algorithm: Gauss-Seidel steps one component after the other")
         self._check_structure()
         loops = algebraic_loops(self.models, config.connections)
         if loops and loop == "error":
@@ -299,7 +310,9 @@ class Master:
         self.recorded = select_variables(self.models, record)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.recorded]
         self._looped = looped
-        self._layout(no_alias=looped)
+        # With workers every input is gathered: a worker's fmi2Set* must not read the
+        # values the master's fmi2Get* of the same step overwrite, and vice versa.
+        self._layout(no_alias=set(self.models) if self._pool is not None else looped)
         self._state = {name: "instantiated" for name in self.slaves}
         self._names: dict[int, tuple[str, str]] = {}
         self.row = np.zeros(len(self.columns))
@@ -357,7 +370,6 @@ class Master:
                         (var.value_reference, counts[var.type]))
                     counts[var.type] += 1
             self._reads[name] = per_type
-        self.values = {t: np.zeros(counts[t], dtype=BUFFER_DTYPES[t]) for t in TYPES}
 
         feeds = {(c.end.component, c.end.variable): c for c in self.config.connections}
         self._feeds: dict[str, dict[str, list]] = {}
@@ -382,7 +394,14 @@ class Master:
                     plans[kind] = ("gather", entries, n_gather[kind])
                     n_gather[kind] += len(entries)
             self._feeds[name] = plans
-        self.inputs = {t: np.zeros(n_gather[t], dtype=BUFFER_DTYPES[t]) for t in TYPES}
+        sizes = [(counts[t], BUFFER_DTYPES[t]) for t in TYPES]
+        sizes += [(n_gather[t], BUFFER_DTYPES[t]) for t in TYPES]
+        if self._pool is not None:
+            arrays = self._pool.share(sizes)
+        else:
+            arrays = [np.zeros(n, dtype=dtype) for n, dtype in sizes]
+        self.values = dict(zip(TYPES, arrays[:len(TYPES)], strict=True))
+        self.inputs = dict(zip(TYPES, arrays[len(TYPES):], strict=True))
 
     def _build_calls(self) -> None:
         self._ports: dict[str, _Port] = {}
@@ -414,7 +433,7 @@ class Master:
                 buffer = self.values[kind][slots[0]:slots[-1] + 1]
                 getters.append(slave.getter(kind, [e[0] for e in entries], buffer))
             port = _Port(name, _sequence(gathers), _chain(setters), slave.stepper(),
-                         _chain(getters), input_views)
+                         _chain(getters), input_views, setters, getters)
             self._ports[name] = port
             for call, function in ((port.setter, "fmi2Set*"), (port.stepper, "fmi2DoStep"),
                                    (port.getter, "fmi2Get*")):
@@ -587,6 +606,28 @@ class Master:
                 p = self._ports[group[0]]
                 stages.append((p.gather, p.setter, p.stepper, p.getter, p.name))
         self._gauss_seidel = stages
+        self._workers: list[tuple] = []
+        if self._pool is None:
+            return
+        # Jacobi with workers: the master's own components, and per worker the handles
+        # of its calls in the order of the sequential step, with their names.
+        remote = {n for n, s in self.slaves.items() if getattr(s, "pool", None) is not None}
+        local = [p for p in ports if p.name not in remote]
+        self._jacobi = ([p.gather for p in ports if p.gather is not None],
+                        [p.setter for p in local if p.setter is not None],
+                        [p.stepper for p in local],
+                        [p.getter for p in local if p.getter is not None])
+        for worker in self._pool.workers:
+            mine = [p for p in ports if p.name in worker.components]
+            if not mine:
+                continue
+            plan = ([c.handle for p in mine for c in p.set_calls],
+                    [p.stepper.handle for p in mine],
+                    [c.handle for p in mine for c in p.get_calls])
+            names = ([(p.name, "fmi2Set*") for p in mine for _ in p.set_calls]
+                     + [(p.name, "fmi2DoStep") for p in mine]
+                     + [(p.name, "fmi2Get*") for p in mine for _ in p.get_calls])
+            self._workers.append((worker, plan, names))
 
     def simulate(self, start_time: float, step_size: float, n_steps: int,
                  observers: Sequence[Observer] = (),
@@ -628,6 +669,9 @@ class Master:
         for call in observe:
             call(row)
         chunk = max(1, min(n_steps // 200, MAX_CHUNK))
+        if self._workers:
+            self._simulate_parallel(start_time, step_size, n_steps, chunk, observe, progress)
+            return n_steps
         for k0 in range(0, n_steps, chunk):
             if _STOP_REQUEST:
                 t = start_time + k0 * step_size
@@ -674,6 +718,102 @@ class Master:
             if id(f) not in names:
                 raise
             self._raised(*names[id(f)], exc, t)
+
+    def _simulate_parallel(self, t0: float, h: float, n_steps: int, chunk: int,
+                           observe: list, progress) -> None:
+        """:meth:`simulate` with workers: their stepping loops run for the whole call;
+        a failure is reported after they left it (its FMU log is read from them)."""
+        failure = None
+        entered = []
+        try:
+            for worker, plan, _ in self._workers:
+                worker.enter(plan)
+                entered.append(worker)
+            for k0 in range(0, n_steps, chunk):
+                if _STOP_REQUEST:
+                    t = t0 + k0 * h
+                    raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; "
+                                      f"the rows up to that time are kept", _STOP_REQUEST[0])
+                k1 = min(n_steps, k0 + chunk)
+                failure = self._run_parallel(t0, h, k0, k1, observe)
+                if failure is not None:
+                    break
+                if progress is not None:
+                    progress(k1, n_steps)
+        finally:
+            for worker in entered:
+                try:
+                    worker.leave()
+                except SimulationError as exc:
+                    failure = failure or ("died", exc)
+        if failure is None:
+            return
+        kind, *details = failure
+        if kind == "status":
+            self._fail(*details)
+        if kind == "raised":
+            self._raised(*details)
+        exc = details[0]
+        for name in exc.components:
+            self._state[name] = "failed"
+        raise exc
+
+    def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
+                      observe: list) -> tuple | None:
+        """Steps ``k0..k1`` of Jacobi with workers; the first failure, or None."""
+        gathers, setters, steppers, getters = self._jacobi
+        workers = self._workers
+        fill = self._fill_row
+        names = self._names
+        for k in range(k0, k1):
+            t = t0 + k * h
+            for f in gathers:
+                f()
+            for worker, _, _ in workers:
+                worker.post(STEP, t, h)
+            failure = f = None
+            try:
+                for f in setters:
+                    status = f()
+                    if status > 1:
+                        failure = ("status", *names[id(f)], status, t)
+                        break
+                else:
+                    for f in steppers:
+                        status = f(t, h, 1)
+                        if status > 1:
+                            failure = ("status", *names[id(f)], status, t)
+                            break
+                    else:
+                        for f in getters:
+                            status = f()
+                            if status > 1:
+                                failure = ("status", *names[id(f)], status, t + h)
+                                break
+            except Exception as exc:  # a Python slave raised inside its call
+                if id(f) not in names:
+                    raise
+                failure = ("raised", *names[id(f)], exc, t)
+            for worker, _, worker_names in workers:
+                try:
+                    status, index = worker.wait()
+                except SimulationError as exc:
+                    failure = failure or ("died", exc)
+                    continue
+                if status and failure is None:
+                    component, function = worker_names[index]
+                    if status == RAISED:
+                        failure = ("raised", component, function,
+                                   WorkerError(worker.raised_text()), t)
+                    else:
+                        failure = ("status", component, function, status,
+                                   t + h if function == "fmi2Get*" else t)
+            if failure is not None:
+                return failure
+            row = fill(t0 + (k + 1) * h)
+            for f in observe:
+                f(row)
+        return None
 
     def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list) -> None:
         stages = self._gauss_seidel

@@ -182,7 +182,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         progress: Callable[[int, int], None] | None = None, logging_on: bool = True,
         release_gil: bool = False, tolerance: float = 1e-10,
         parameter_sets: Sequence[str | Path] = (),
-        parameters: Mapping[str, object] | None = None) -> np.ndarray | None:
+        parameters: Mapping[str, object] | None = None, jobs: int = 1,
+        placement: Mapping[str, int] | None = None) -> np.ndarray | None:
     """Load, validate, build and run an SSP package.
 
     Parameters
@@ -214,6 +215,13 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     parameter_sets, parameters
         Parameter overrides, above every binding of the package: ``.ssv`` files, then
         single values ``{"controller.Kc[1]": 0.002}`` (see :func:`orchestrator.loader.load`).
+    jobs : int
+        Processes stepping the components (Jacobi only): 1 (default) runs every FMU in
+        this process; ``N > 1`` starts ``N - 1`` worker processes (see
+        :mod:`orchestrator.parallel`). The results are the same to the bit.
+    placement : mapping of str to int, optional
+        Process of a component, ``0`` this one, ``1..jobs-1`` a worker; the others are
+        dealt out in order (:func:`orchestrator.parallel.place`).
 
     Returns
     -------
@@ -228,19 +236,33 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         An FMU failed (the CSV holds the rows before the failure).
     """
     from orchestrator.loader import load
+    from orchestrator.parallel import WorkerPool, place
 
-    config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    if jobs > 1 and algorithm != "jacobi":
+        raise ValueError(f"jobs = {jobs} needs the Jacobi algorithm (Gauss-Seidel steps one "
+                         "component after the other)")
+    # The workers start up (interpreter, imports) while this process loads the package.
+    pool = WorkerPool(jobs - 1) if jobs > 1 else None
+    config = None
     try:
+        config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         resolve_experiment(config, start_time, stop_time, step_size, models)
         Master(config, _Described(models), algorithm=algorithm, loop=loop, record=record)
-        slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil)
+        place(list(config.components), jobs, placement)
+        slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
+                             jobs=jobs, placement=dict(placement or {}), pool=pool)
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,
                                progress=progress, tolerance=tolerance)
     finally:
-        config.close()
+        if pool is not None:
+            pool.close()  # at once if nothing runs in it; else closed already
+        if config is not None:
+            config.close()
 
 
 class _Described(dict):

@@ -28,16 +28,17 @@ from scenarios.summary import write_summary
 
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
-            algorithm: str = "jacobi", overrides: dict | None = None):
+            algorithm: str = "jacobi", overrides: dict | None = None, jobs: int = 1):
     """Run one experiment through the orchestrator; write its CSV and plot. Returns the result.
 
-    ``overrides``: ``parameter_sets`` and ``parameters`` of :func:`orchestrator.run.run`."""
+    ``overrides``: ``parameter_sets`` and ``parameters`` of :func:`orchestrator.run.run`;
+    ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`."""
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
     t0 = time.perf_counter()
     result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm,
-                 **(overrides or {}))
+                 jobs=jobs, placement=ex.placement(jobs), **(overrides or {}))
     wall = time.perf_counter() - t0
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
     plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse)
@@ -62,10 +63,18 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"communication step in s (default: the SSD's, {ex.STEP_SIZE})")
     ap.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                     help="master algorithm (default: jacobi)")
+    ap.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                    help="processes stepping the FMUs of a run (Jacobi only; default 1; "
+                         "2 places the components as scenarios.experiments."
+                         "PLACEMENT_TWO_PROCESSES says); the results are the same")
     ap.add_argument("--no-animation", action="store_true",
                     help="demo: skip the 3D animation")
     add_override_arguments(ap)
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {args.jobs}")
+    if args.jobs > 1 and args.algorithm != "jacobi":
+        ap.error(f"--jobs {args.jobs} needs --algorithm jacobi")
     overrides = override_kwargs(args)
     try:
         with stop_on_signals():
@@ -111,7 +120,7 @@ def _command(args, overrides: dict) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     if args.command == "demo":
         exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
-        run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides)
+        run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides, args.jobs)
         print(f"results: {args.out / (exp.name + '.csv')}")
         print(f"plot:    {args.out / (exp.name + '.png')}")
         if not args.no_animation:
@@ -132,7 +141,7 @@ def _command(args, overrides: dict) -> int:
         chosen = [ex.experiment(n) for n in args.names]
     _check_overrides(args.ssp, chosen, overrides)
     results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
-                               overrides) for e in chosen}
+                               overrides, args.jobs) for e in chosen}
     if args.command == "all":
         print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
     return 0

@@ -69,6 +69,21 @@ STEP_SIZE = 1e-3
 #: state before the steady-state errors are measured over the last 0.5 s.
 STOP_TIME = 8.0
 
+#: Where each component runs with two processes (``--jobs 2``; 0 the master, 1 the worker):
+#: balanced by the microseconds each spends inside its FMI calls per 1 ms step
+#: (``bench/bench_experiments.py --floor-only``: controller 65, contact 51, irb6 26,
+#: irb2000 24, trajectory 13, disturbance 9, fref 7), the master's own work (about 15)
+#: counted on its side: about 101 us in the worker against 108 in the master.
+PLACEMENT_TWO_PROCESSES = {"trajectory": 1, "irb6": 0, "irb2000": 1, "contact": 0,
+                           "disturbance": 0, "controller": 1, "fref": 0}
+
+
+def placement(jobs: int) -> dict[str, int] | None:
+    """The placement of the components for ``jobs`` processes: the balanced one for two,
+    else None (the orchestrator deals them out in SSD order)."""
+    return dict(PLACEMENT_TWO_PROCESSES) if jobs == 2 else None
+
+
 #: The force reference of 5.6, "(1 2 3) N for the forces and (200 100 50) Nmm for the torques".
 FREF_CONST = (1.0, 2.0, 3.0, 0.2, 0.1, 0.05)
 #: The disturbance of 5.6: "a force of 10N is added to the contact force in the z-axis at

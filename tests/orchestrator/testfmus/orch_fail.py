@@ -2,8 +2,12 @@
 
 ``mode`` 0: ``do_step`` logs an error and returns False (pythonfmu 0.7 reports this
 as ``fmi2Discard``); ``mode`` 1: ``do_step`` raises ``RuntimeError`` (reported as
-``fmi2Fatal``). The step starting at ``t`` fails when ``t >= fail_time``.
+``fmi2Fatal``); ``mode`` 2: the process aborts (SIGABRT, as a crash in an FMU's native
+code would end it: only for worker processes). The step starting at ``t`` fails when
+``t >= fail_time``.
 """
+
+import os
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
@@ -32,6 +36,8 @@ class Fail(Fmi2Slave):
             message = f"Fail: deliberate failure at t = {current_time:g} s"
             if self.mode == 1:
                 raise RuntimeError(message)
+            if self.mode == 2:
+                os.abort()
             self.log(message, Fmi2Status.error)
             return False
         return True

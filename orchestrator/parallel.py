@@ -1,0 +1,637 @@
+"""Jacobi steps in parallel: components placed in worker processes (``--jobs N``).
+
+In a Jacobi step every component reads the outputs of ``t_k``, so the components can
+step at the same time. Python (pythonfmu) FMUs run their code under the interpreter
+lock of the process that loads them, so threads do not help them; processes do. With
+``jobs = N`` the master keeps process 0 (itself) and starts ``N - 1`` worker processes;
+each component lives, from ``fmi2Instantiate`` to ``fmi2FreeInstance``, in the process
+its placement names.
+
+How a worker is driven:
+
+- Set-up, initialization and teardown (``fmi2SetupExperiment``, parameters,
+  initialization passes, ``fmi2Terminate``, ``fmi2FreeInstance``, the FMU log): one
+  request and one reply each over a socket (:class:`ProxySlave` implements the master's
+  :class:`~orchestrator.master.Slave` protocol this way).
+- The master's value and input buffers live in one shared memory block that every
+  worker maps; a worker's ``fmi2Set*``/``fmi2Get*`` read and write it directly.
+- The stepping loop: the master gathers every input, writes ``t`` and ``h`` into a
+  worker's control block and bumps its sequence number; the worker, spinning on that
+  number, runs its components' ``fmi2Set*``, ``fmi2DoStep``, ``fmi2Get*`` (the order of
+  the sequential Jacobi step) while the master runs its own, then writes its status
+  and the number back. A worker waiting for a step spins (yielding the CPU to other
+  processes after about 0.1 ms), so each process of the run keeps a core busy while
+  it runs.
+
+The results are those of the sequential Jacobi master to the bit: each component gets
+the same calls with the same values; only calls of different components overlap.
+
+Failures: an FMU's status above ``fmi2Warning`` in a worker is reported like one in the
+master (component, FMI function, time, log). A worker that dies (a crash in an FMU) ends
+the run with a :class:`~orchestrator.errors.SimulationError` naming its components and
+how it ended; the rows before are kept. A worker whose master dies frees its FMUs and
+exits. Workers ignore SIGINT and SIGTERM: the master's stop request ends the run and
+then the workers.
+
+POSIX only (file descriptors passed to the workers); the control block relies on the
+store order of x86-64 (tested there).
+"""
+
+from __future__ import annotations
+
+import atexit
+import mmap
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from multiprocessing.connection import Connection
+from multiprocessing.reduction import recv_handle, send_handle
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.errors import SimulationError, SspError
+
+__all__ = ["WorkerPool", "ProxySlave", "RemoteCall", "WorkerError", "PlacementError", "place",
+           "worker_main", "STEP", "RAISED"]
+
+# Control block of one worker: int64 slots, then float64 slots.
+_SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
+_T, _H = 6, 7
+_CONTROL_BYTES = 64
+STEP, _LEAVE = 1, 2
+#: Status slot value of a step whose call raised (the text follows on the socket).
+RAISED = -1
+#: Spins before a waiting process starts yielding the CPU, and between liveness checks.
+_SPINS_BEFORE_YIELD = 2000
+_SPINS_PER_CHECK = 4096
+#: Seconds a worker gets to exit after the master asked it to.
+_EXIT_TIMEOUT = 10.0
+_ALIGN = 64
+
+
+def place(components: Sequence[str], jobs: int,
+          placement: Mapping[str, int] | None = None) -> dict[str, int]:
+    """Process of every component: ``placement`` where given, the others dealt out in
+    order, starting with the last worker and ending with the master (process 0), which
+    also does the master's own work.
+
+    Raises
+    ------
+    ValueError
+        ``jobs < 1``.
+    PlacementError
+        Every unknown component and process number outside ``0..jobs-1``, together.
+    """
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    placement = dict(placement or {})
+    problems = [f"--place {name}={k}: no component {name!r} (components: "
+                f"{', '.join(components)})" for name, k in placement.items()
+                if name not in components]
+    problems += [f"--place {name}={k}: process {k} is not in 0..{jobs - 1} (--jobs {jobs})"
+                 for name, k in placement.items() if not 0 <= k < jobs]
+    if problems:
+        raise PlacementError("; ".join(problems))
+    result = {}
+    turn = 0
+    for name in components:
+        if name in placement:
+            result[name] = placement[name]
+        else:
+            result[name] = (jobs - 1 - turn) % jobs
+            turn += 1
+    return result
+
+
+class PlacementError(SspError, ValueError):
+    """A placement names an unknown component or a process outside ``0..jobs-1``."""
+
+
+class WorkerError(Exception):
+    """A Python exception inside a worker's call (its text), for the master to report."""
+
+
+class _Worker:
+    """One worker process: its socket, its control block and its components."""
+
+    def __init__(self, index: int):
+        self.index = index
+        self.components: list[str] = []
+        ours, theirs = socket.socketpair()
+        control = tempfile.TemporaryFile(prefix="orchestrator_control_")
+        control.truncate(_CONTROL_BYTES)
+        root = str(Path(__file__).resolve().parent.parent)
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        code = ("from orchestrator.parallel import worker_main; "
+                f"worker_main({theirs.fileno()}, {control.fileno()})")
+        try:
+            self.process = subprocess.Popen(
+                [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control.fileno()),
+                stdin=subprocess.DEVNULL, env=env)
+        finally:
+            theirs.close()
+        self.conn = Connection(ours.detach())
+        self._map = mmap.mmap(control.fileno(), _CONTROL_BYTES)
+        control.close()
+        self.ints = memoryview(self._map).cast("q")
+        self.floats = memoryview(self._map).cast("d")
+        self.seq = 0
+        self.pending = 0
+        self.hot = False
+        self.dead: str | None = None
+
+    # -- requests -----------------------------------------------------------------------
+    def send(self, *message) -> None:
+        """Send a request whose reply is read later (by :meth:`collect`)."""
+        if self.dead is not None:
+            raise self._died()
+        try:
+            self.conn.send(message)
+        except OSError:
+            raise self._died() from None
+        self.pending += 1
+
+    def collect(self) -> None:
+        """Read the replies of every request sent before; raise the first failure's."""
+        first = None
+        while self.pending:
+            self.pending -= 1
+            try:
+                self._reply()
+            except (SimulationError, WorkerError) as exc:
+                first = first or exc
+        if first is not None:
+            raise first
+
+    def request(self, *message):
+        """Send one request and return its reply's value; raise what the worker raised."""
+        self.collect()
+        self.send(*message)
+        self.pending -= 1
+        return self._reply()
+
+    def _reply(self):
+        try:
+            kind, value = self.conn.recv()
+        except (EOFError, OSError):
+            raise self._died() from None
+        if kind == "simulation":
+            text, component, log = value
+            raise SimulationError(text, component=component, log=log)
+        if kind == "error":
+            raise WorkerError(value)
+        return value
+
+    def what_ended(self) -> str:
+        """How the process ended (after it did)."""
+        try:
+            code = self.process.wait(timeout=_EXIT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            return "stopped answering"
+        if code < 0:
+            try:
+                return f"was killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"was killed by signal {-code}"
+        return f"exited with status {code}"
+
+    def _died(self, during: str = "") -> SimulationError:
+        if self.dead is None:
+            self.dead = self.what_ended()
+        names = ", ".join(repr(c) for c in self.components) or "none"
+        error = SimulationError(f"worker process {self.index} (components {names}) "
+                                f"{self.dead}{during}", component=self.components[0]
+                                if self.components else None)
+        error.components = list(self.components)
+        return error
+
+    # -- stepping -----------------------------------------------------------------------
+    def post(self, command: int, t: float = 0.0, h: float = 0.0) -> None:
+        """Start a step (or leave the stepping loop) in the worker."""
+        self.floats[_T] = t
+        self.floats[_H] = h
+        self.ints[_CMD] = command
+        self.seq += 1
+        self.ints[_SEQ] = self.seq
+
+    def wait(self) -> tuple[int, int]:
+        """Wait for the posted step; ``(status, index of the failed call)``; status 0 is
+        success, ``RAISED`` a Python exception (its text is then on the socket)."""
+        ints, seq = self.ints, self.seq
+        spins = 0
+        while ints[_DONE] != seq:
+            spins += 1
+            if spins > _SPINS_BEFORE_YIELD:
+                os.sched_yield()
+                if spins % _SPINS_PER_CHECK == 0 and self.process.poll() is not None:
+                    self.hot = False
+                    raise self._died(f" in the step from t = {self.floats[_T]:.12g} s")
+        return ints[_STATUS], ints[_INDEX]
+
+    def raised_text(self) -> str:
+        try:
+            return self.conn.recv()
+        except (EOFError, OSError):
+            raise self._died() from None
+
+    def enter(self, plan: tuple[list[int], list[int], list[int]]) -> None:
+        """Hand the worker its step plan and start its stepping loop."""
+        self.request("hot", plan, self.seq)
+        self.hot = True
+
+    def leave(self) -> None:
+        """End the worker's stepping loop (it answers requests again)."""
+        if self.hot and self.dead is None:
+            self.post(_LEAVE)
+            self.hot = False
+            self.wait()
+
+    def close(self) -> None:
+        """Ask the worker to exit; kill it when it does not within the timeout."""
+        if self.process.poll() is None:
+            try:
+                self.leave()
+            except SimulationError:
+                pass
+            try:
+                if self.dead is None:
+                    self.conn.send(("exit",))
+                    self.conn.recv()
+            except (EOFError, OSError):
+                pass
+            try:
+                self.process.wait(timeout=_EXIT_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self.conn.close()
+        self.ints.release()
+        self.floats.release()
+        self._map.close()
+
+
+class WorkerPool:
+    """The worker processes of one run and the shared memory of its buffers.
+
+    Created by :func:`orchestrator.build.instantiate` for ``jobs > 1``; closed when its
+    last :class:`ProxySlave` is freed (and at exit, whatever happens).
+    """
+
+    def __init__(self, n_workers: int):
+        if os.name != "posix":
+            raise SspError("jobs > 1 needs a POSIX system (file descriptors passed to the "
+                           "worker processes); run with jobs = 1")
+        self.workers: list[_Worker] = []
+        self._live: set[int] = set()
+        self._shared: mmap.mmap | None = None
+        self._base = 0
+        self._closed = False
+        _POOLS.add(self)
+        try:
+            for k in range(n_workers):
+                self.workers.append(_Worker(k + 1))
+        except BaseException:
+            self.close()
+            raise
+
+    def proxy(self, process: int, name: str, model, unzip_dir: str | Path,
+              logging_on: bool, release_gil: bool) -> ProxySlave:
+        """Instantiate component ``name`` in worker ``process`` (1-based), without waiting
+        for it: :meth:`collect` does."""
+        worker = self.workers[process - 1]
+        worker.components.append(name)
+        worker.send("create", name, model, str(unzip_dir), logging_on, release_gil)
+        slave = ProxySlave(name, model, self, worker)
+        self._live.add(id(slave))
+        return slave
+
+    def collect(self) -> None:
+        """Wait until every worker created its components (they do it while the master
+        creates its own); raise the first failure."""
+        for worker in self.workers:
+            worker.collect()
+
+    def share(self, sizes: Sequence[tuple[int, object]]) -> list[np.ndarray]:
+        """Zeroed arrays of ``(length, dtype)`` in one block every worker maps."""
+        if self._shared is not None:
+            raise RuntimeError("the pool's buffers are already shared")
+        offsets, total = [], 0
+        for n, dtype in sizes:
+            offsets.append(total)
+            total += -(-max(n, 1) * np.dtype(dtype).itemsize // _ALIGN) * _ALIGN
+        block = tempfile.TemporaryFile(prefix="orchestrator_buffers_")
+        try:
+            block.truncate(total)
+            self._shared = mmap.mmap(block.fileno(), total)
+            for worker in self.workers:
+                worker.request("share", total)
+                send_handle(worker.conn, block.fileno(), worker.process.pid)
+                worker.request("shared")
+        finally:
+            block.close()
+        arrays = [np.frombuffer(self._shared, dtype=dtype, count=n, offset=offset)
+                  for (n, dtype), offset in zip(sizes, offsets, strict=True)]
+        self._base = np.frombuffer(self._shared, dtype=np.uint8).ctypes.data
+        return arrays
+
+    def offset_of(self, buffer: np.ndarray) -> int:
+        """Byte offset of ``buffer`` in the shared block (it must lie in it)."""
+        if self._shared is None:
+            raise RuntimeError("the buffers of a worker's component must be shared first")
+        offset = buffer.ctypes.data - self._base
+        if not 0 <= offset <= len(self._shared) - buffer.nbytes:
+            raise ValueError("buffer is not in the shared block")
+        return offset
+
+    def released(self, slave: ProxySlave) -> None:
+        """A proxy was freed; the last one closes the pool."""
+        self._live.discard(id(slave))
+        if not self._live:
+            self.close()
+
+    def close(self) -> None:
+        """Stop every worker (idempotent). Their FMUs are freed by them on the way out."""
+        if self._closed:
+            return
+        self._closed = True
+        _POOLS.discard(self)
+        for worker in self.workers:
+            worker.close()
+        if self._shared is not None:
+            try:
+                self._shared.close()
+            except BufferError:  # arrays still look at it; the mapping goes with them
+                pass
+
+
+#: Pools not closed yet: closed at exit (their workers killed when they do not answer).
+_POOLS: set[WorkerPool] = set()
+
+
+@atexit.register
+def _close_pools() -> None:
+    for pool in list(_POOLS):
+        pool.close()
+
+
+class RemoteCall:
+    """A transfer or step of a component in a worker: its handle there.
+
+    Calling it runs it there through a request (initialization, fixed-point passes); the
+    stepping loop runs the worker's handles without requests.
+    """
+
+    def __init__(self, worker: _Worker, handle: int):
+        self.worker = worker
+        self.handle = handle
+
+    def __call__(self, *args) -> int:
+        return self.worker.request("call", self.handle, args)
+
+
+class ProxySlave:
+    """A component instantiated in a worker process (the master's Slave protocol)."""
+
+    def __init__(self, name: str, model, pool: WorkerPool, worker: _Worker):
+        self.name = name
+        self.model = model
+        self.pool = pool
+        self.worker = worker
+        self._messages: list[str] = []
+        self._freed = False
+
+    @property
+    def messages(self) -> list[str]:
+        """The FMU's log, from the worker (the last one read once it is gone)."""
+        if not self._freed and self.worker.dead is None and not self.worker.hot:
+            try:
+                self._messages = self.worker.request("messages", self.name)
+            except SimulationError:
+                pass
+        return self._messages
+
+    def _method(self, method: str, *args):
+        return self.worker.request("method", self.name, method, args)
+
+    def setup_experiment(self, start_time: float, stop_time: float | None) -> int:
+        return self._method("setup_experiment", start_time, stop_time)
+
+    def enter_initialization_mode(self) -> int:
+        return self._method("enter_initialization_mode")
+
+    def exit_initialization_mode(self) -> int:
+        return self._method("exit_initialization_mode")
+
+    def terminate(self) -> int:
+        return self._method("terminate")
+
+    def set_values(self, kind: str, vrs: Sequence[int], values: Sequence) -> int:
+        return self._method("set_values", kind, list(vrs), list(values))
+
+    def get_values(self, kind: str, vrs: Sequence[int]) -> tuple[int, list]:
+        return self._method("get_values", kind, list(vrs))
+
+    def _bind(self, op: str, kind: str, vrs: Sequence[int], buffer: np.ndarray) -> RemoteCall:
+        offset = self.pool.offset_of(buffer)
+        handle = self.worker.request("bind", self.name, op, kind, [int(v) for v in vrs],
+                                     offset, len(buffer))
+        return RemoteCall(self.worker, handle)
+
+    def setter(self, kind: str, vrs: Sequence[int], buffer: np.ndarray) -> RemoteCall:
+        return self._bind("setter", kind, vrs, buffer)
+
+    def getter(self, kind: str, vrs: Sequence[int], buffer: np.ndarray) -> RemoteCall:
+        return self._bind("getter", kind, vrs, buffer)
+
+    def stepper(self) -> RemoteCall:
+        return RemoteCall(self.worker, self.worker.request("stepper", self.name))
+
+    def _release(self, op: str) -> None:
+        if self._freed:
+            return
+        self._freed = True
+        try:
+            if self.worker.dead is None:
+                self._messages = self.worker.request("messages", self.name)
+                self.worker.request(op, self.name)
+        except SimulationError:
+            pass  # the worker is gone, and its instances with it
+        finally:
+            from orchestrator.build import _LIVE
+            _LIVE.discard(id(self))
+            self.pool.released(self)
+
+    def abandon(self) -> None:
+        """Give the instance up without any FMI call (after ``fmi2Fatal``)."""
+        self._release("abandon")
+
+    def free(self) -> None:
+        """``fmi2FreeInstance`` in the worker (idempotent); the last one stops the pool."""
+        self._release("free")
+
+
+# -- the worker process ----------------------------------------------------------------
+
+def worker_main(conn_fd: int, control_fd: int) -> None:
+    """Body of a worker process: serve requests until ``exit`` or the master is gone."""
+    from orchestrator import build  # noqa: F401  (fmpy, numpy: while the master loads)
+    from orchestrator.process import exit_process
+
+    # The master decides when to stop: a Ctrl-C or a SIGTERM sent to the whole process
+    # group reaches it too, and it ends the run and the workers in order.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    conn = Connection(conn_fd)
+    control = mmap.mmap(control_fd, _CONTROL_BYTES)
+    os.close(control_fd)
+    state = _WorkerState(conn, memoryview(control).cast("q"), memoryview(control).cast("d"))
+    try:
+        state.serve()
+    finally:
+        state.free_all()
+        exit_process(0)
+
+
+class _WorkerState:
+    def __init__(self, conn: Connection, ints: memoryview, floats: memoryview):
+        self.conn = conn
+        self.ints = ints
+        self.floats = floats
+        self.slaves: dict = {}
+        self.calls: list[Callable] = []
+        self.shared: mmap.mmap | None = None
+        self.parent = os.getppid()
+
+    def serve(self) -> None:
+        from orchestrator.build import FmuSlave
+
+        while True:
+            try:
+                message = self.conn.recv()
+            except (EOFError, OSError):
+                return
+            op, args = message[0], message[1:]
+            reply: tuple
+            try:
+                if op == "exit":
+                    self.conn.send(("ok", None))
+                    return
+                if op == "create":
+                    name, model, unzip_dir, logging_on, release_gil = args
+                    self.slaves[name] = FmuSlave.create(name, model, unzip_dir,
+                                                        logging_on=logging_on,
+                                                        release_gil=release_gil)
+                    reply = ("ok", None)
+                elif op == "share":
+                    self.conn.send(("ok", None))
+                    fd = recv_handle(self.conn)
+                    self.shared = mmap.mmap(fd, args[0])
+                    os.close(fd)
+                    continue
+                elif op == "shared":
+                    reply = ("ok", None)
+                elif op == "method":
+                    name, method, call_args = args
+                    reply = ("ok", getattr(self.slaves[name], method)(*call_args))
+                elif op == "bind":
+                    name, kind_op, kind, vrs, offset, n = args
+                    from orchestrator.build import BUFFER_DTYPES
+                    buffer = np.frombuffer(self.shared, dtype=BUFFER_DTYPES[kind], count=n,
+                                           offset=offset)
+                    self.calls.append(getattr(self.slaves[name], kind_op)(kind, vrs, buffer))
+                    reply = ("ok", len(self.calls) - 1)
+                elif op == "stepper":
+                    self.calls.append(self.slaves[args[0]].stepper())
+                    reply = ("ok", len(self.calls) - 1)
+                elif op == "call":
+                    handle, call_args = args
+                    reply = ("ok", self.calls[handle](*call_args))
+                elif op == "messages":
+                    slave = self.slaves.get(args[0])
+                    reply = ("ok", [] if slave is None else list(slave.messages))
+                elif op in ("free", "abandon"):
+                    slave = self.slaves.pop(args[0], None)  # None: its creation failed
+                    if slave is not None:
+                        getattr(slave, op)()
+                    reply = ("ok", None)
+                elif op == "hot":
+                    self.conn.send(("ok", None))
+                    if not self.step_loop(*args[0], seq=args[1]):
+                        return  # the master is gone
+                    continue
+                else:
+                    reply = ("error", f"unknown request {op!r}")
+            except SimulationError as exc:
+                reply = ("simulation", (exc.message, exc.component, exc.log))
+            except Exception as exc:  # reported to the master, which names the component
+                reply = ("error", f"{type(exc).__name__}: {exc}")
+            self.conn.send(reply)
+
+    def step_loop(self, set_handles: list[int], step_handles: list[int],
+                  get_handles: list[int], seq: int) -> bool:
+        """Run posted steps until told to leave (True) or the master is gone (False).
+
+        ``seq`` is the master's sequence number before its first post: the master may
+        post before this loop starts looking."""
+        setters = [self.calls[i] for i in set_handles]
+        steppers = [self.calls[i] for i in step_handles]
+        getters = [self.calls[i] for i in get_handles]
+        ints, floats, parent = self.ints, self.floats, self.parent
+        while True:
+            spins = 0
+            while ints[_SEQ] == seq:
+                spins += 1
+                if spins > _SPINS_BEFORE_YIELD:
+                    os.sched_yield()
+                    if spins % _SPINS_PER_CHECK == 0 and os.getppid() != parent:
+                        return False
+            seq += 1
+            if ints[_CMD] == _LEAVE:
+                ints[_STATUS] = 0
+                ints[_DONE] = seq
+                return True
+            t, h = floats[_T], floats[_H]
+            index = 0
+            status = 0
+            try:
+                for f in setters:
+                    status = f()
+                    if status > 1:
+                        break
+                    index += 1
+                else:
+                    for f in steppers:
+                        status = f(t, h, 1)
+                        if status > 1:
+                            break
+                        index += 1
+                    else:
+                        for f in getters:
+                            status = f()
+                            if status > 1:
+                                break
+                            index += 1
+                        else:
+                            status = 0
+                text = None
+            except Exception as exc:  # a call raised: reported with its text
+                status, text = RAISED, f"{type(exc).__name__}: {exc}"
+            ints[_INDEX] = index
+            ints[_STATUS] = status if status > 1 or status == RAISED else 0
+            if text is not None:
+                self.conn.send(text)
+            ints[_DONE] = seq
+
+    def free_all(self) -> None:
+        for slave in self.slaves.values():
+            try:
+                slave.free()
+            except Exception:  # noqa: BLE001 - the process ends in any case
+                pass
+        self.slaves.clear()

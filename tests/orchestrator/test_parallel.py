@@ -1,0 +1,285 @@
+"""Jacobi steps in worker processes (``jobs > 1``, :mod:`orchestrator.parallel`).
+
+The oracle is the sequential master: the same package run with ``jobs = 1`` gives the
+same rows to the bit, and a failure gives the same message and keeps the same rows.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sspwriter as w
+from test_run import IN, OUT, package
+
+from orchestrator import build, parallel
+from orchestrator.errors import Interrupted, SimulationError
+from orchestrator.master import clear_stop_request, request_stop
+from orchestrator.record import read_csv
+from orchestrator.run import run
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="workers need POSIX")
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def workers(monkeypatch):
+    """Every worker process started during the test (to check that each one ended)."""
+    started = []
+    original = parallel._Worker.__init__
+
+    def recording(self, index):
+        original(self, index)
+        started.append(self.process)
+    monkeypatch.setattr(parallel._Worker, "__init__", recording)
+    yield started
+    for process in started:
+        if process.poll() is None:
+            process.kill()
+
+
+def assert_all_ended(started):
+    assert started, "no worker process was started"
+    for process in started:
+        assert process.poll() is not None, f"worker {process.pid} still runs"
+    assert not parallel._POOLS
+    assert build.live_instance_count() == 0
+
+
+def chain(tmp_path, test_fmus):
+    """src -> g1 (unit mm -> m) -> i1 -> i2, src -> g2 with a linear transformation: values
+    cross processes in both directions whatever the placement."""
+    mm_m = w.units(("mm", {"m": "1", "factor": "0.001"}), ("m", {"m": "1"}))
+    comps = [("src", "Source", [("y", "output", "Real", "mm")], [("a", "Real", 3.0),
+                                                                ("b", "Real", 1.0)]),
+             ("g1", "Gain", [("u", "input", "Real", "m"), OUT], [("k", "Real", 2.0)]),
+             ("i1", "Integrator", [IN, ("x", "output")], []),
+             ("i2", "Integrator", [IN, ("x", "output")], []),
+             ("g2", "Gain", [IN, OUT], [("k", "Real", -1.0)])]
+    links = [("src.y", "g1.u"), ("g1.y", "i1.u"), ("i1.x", "i2.u"), ("src.y", "g2.u")]
+    return package(tmp_path, test_fmus, comps, links, stop=2.0, unit_defs=mm_m)
+
+
+def test_place_deals_the_unplaced_components_from_the_last_process():
+    names = ["a", "b", "c", "d", "e"]
+    assert parallel.place(names, 1) == dict.fromkeys(names, 0)
+    assert parallel.place(names, 2) == {"a": 1, "b": 0, "c": 1, "d": 0, "e": 1}
+    assert parallel.place(names, 3, {"c": 0}) == {"a": 2, "b": 1, "c": 0, "d": 0, "e": 2}
+
+
+def test_place_names_every_bad_entry():
+    with pytest.raises(ValueError) as err:
+        parallel.place(["a", "b"], 2, {"x": 1, "a": 2})
+    text = str(err.value)
+    assert "--place x=1: no component 'x' (components: a, b)" in text
+    assert "--place a=2: process 2 is not in 0..1 (--jobs 2)" in text
+    with pytest.raises(ValueError, match="jobs must be >= 1"):
+        parallel.place(["a"], 0)
+
+
+@pytest.mark.parametrize("jobs, placement", [(2, None), (3, None), (2, {"i2": 0, "g1": 0}),
+                                             (3, {"src": 2, "i1": 2})])
+def test_results_equal_the_sequential_run_to_the_bit(tmp_path, test_fmus, workers, jobs,
+                                                     placement):
+    ssp = chain(tmp_path, test_fmus)
+    expected = run(ssp, step_size=0.01)
+    out = tmp_path / "parallel.csv"
+    result = run(ssp, step_size=0.01, jobs=jobs, placement=placement, output=out)
+    assert result.dtype.names == expected.dtype.names
+    for name in expected.dtype.names:
+        assert np.array_equal(result[name], expected[name]), name
+    # And the closed form (Jacobi: each connection delays by one step): the gains read
+    # src.y = 3 t + 1 (mm) of the step before.
+    t = result["time"]
+    np.testing.assert_allclose(result["g2.y"][1:], -(3.0 * t[:-1] + 1.0), rtol=1e-12)
+    np.testing.assert_allclose(result["g1.y"][1:], 2e-3 * (3.0 * t[:-1] + 1.0), rtol=1e-12)
+    csv = read_csv(out)
+    for name in expected.dtype.names:
+        np.testing.assert_array_equal(csv[name], expected[name])
+    assert_all_ended(workers)
+
+
+def fail_package(tmp_path, test_fmus, mode):
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
+             ("i", "Integrator", [IN, ("x", "output")], [])]
+    return package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("f.y", "i.u")])
+
+
+@pytest.mark.parametrize("mode, status", [(0, "fmi2Discard"), (1, "fmi2Fatal")])
+def test_failure_in_a_worker_is_reported_like_in_the_master(tmp_path, test_fmus, workers,
+                                                            mode, status):
+    ssp = fail_package(tmp_path, test_fmus, mode)
+    with pytest.raises(SimulationError) as sequential:
+        run(ssp, step_size=0.1, output=tmp_path / "seq.csv")
+    out = tmp_path / "par.csv"
+    with pytest.raises(SimulationError) as err:
+        run(ssp, step_size=0.1, output=out, jobs=2, placement={"f": 1, "src": 0, "i": 0})
+    assert str(err.value) == str(sequential.value)
+    assert str(err.value).startswith(f"component 'f': fmi2DoStep returned {status} at "
+                                     "t = 0.5 s\nFMU log:")
+    assert ("deliberate failure at t = 0.5 s" if mode == 0 else "RuntimeError") in str(err.value)
+    assert (err.value.component, err.value.time) == ("f", pytest.approx(0.5))
+    rows = read_csv(out)
+    np.testing.assert_array_equal(rows["time"], read_csv(tmp_path / "seq.csv")["time"])
+    np.testing.assert_allclose(rows["src.y"], [0.1 * k for k in range(6)], atol=1e-15)
+    assert_all_ended(workers)
+
+
+def test_a_worker_that_dies_ends_the_run_naming_its_components(tmp_path, test_fmus, workers):
+    ssp = fail_package(tmp_path, test_fmus, mode=2)
+    out = tmp_path / "out.csv"
+    with pytest.raises(SimulationError) as err:
+        run(ssp, step_size=0.1, output=out, jobs=2, placement={"f": 1, "src": 0, "i": 0})
+    assert str(err.value) == ("worker process 1 (components 'f') was killed by SIGABRT in "
+                              "the step from t = 0.5 s")
+    assert err.value.component == "f"
+    np.testing.assert_allclose(read_csv(out)["time"], [0.1 * k for k in range(6)], atol=1e-15)
+    assert_all_ended(workers)
+
+
+def test_a_stop_request_ends_a_parallel_run_keeping_the_rows(tmp_path, test_fmus, workers):
+    ssp = chain(tmp_path, test_fmus)
+
+    def progress(done, total):
+        if done >= total // 2:
+            request_stop("SIGINT")
+    try:
+        with pytest.raises(Interrupted) as err:
+            run(ssp, step_size=0.001, jobs=2, progress=progress)
+    finally:
+        clear_stop_request()
+    assert err.value.result is not None
+    assert 1000 < len(err.value.result) < 2001
+    assert_all_ended(workers)
+
+
+def test_bad_jobs_and_placements_are_refused_before_any_fmu(tmp_path, test_fmus, workers,
+                                                            monkeypatch):
+    created = []
+    monkeypatch.setattr(build.FmuSlave, "create", lambda *a, **k: created.append(a))
+    ssp = chain(tmp_path, test_fmus)
+    with pytest.raises(ValueError, match="jobs = 2 needs the Jacobi algorithm"):
+        run(ssp, jobs=2, algorithm="gauss-seidel")
+    with pytest.raises(ValueError, match="jobs must be >= 1, got 0"):
+        run(ssp, jobs=0)
+    assert not workers
+    # The workers start while the package loads: a placement naming no component stops
+    # them again before any FMU is instantiated.
+    with pytest.raises(parallel.PlacementError, match="--place nope=1: no component 'nope'"):
+        run(ssp, step_size=0.1, jobs=2, placement={"nope": 1})
+    assert not created
+    assert_all_ended(workers)
+
+
+_ORPHAN = """
+import sys, time
+from orchestrator import parallel
+from orchestrator.run import run
+def progress(done, total):
+    if done > 50 and not getattr(progress, "said", False):
+        progress.said = True
+        print(*(w.process.pid for p in parallel._POOLS for w in p.workers), flush=True)
+        time.sleep(60)
+run(sys.argv[1], step_size=0.001, stop_time=1000.0, jobs=2, in_memory=False,
+    output=sys.argv[2], progress=progress)
+"""
+
+
+def test_a_worker_whose_master_is_killed_exits(tmp_path, test_fmus):
+    ssp = chain(tmp_path, test_fmus)
+    master = subprocess.Popen([sys.executable, "-c", _ORPHAN, str(ssp), str(tmp_path / "o.csv")],
+                              stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        pid = int(master.stdout.readline())
+    finally:
+        master.kill()
+        master.wait()
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and _running(pid):
+        time.sleep(0.05)
+    assert not _running(pid), f"worker {pid} outlived its master"
+
+
+def _running(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+
+
+def test_command_line_jobs_and_place(tmp_path, test_fmus, workers, capsys):
+    from orchestrator.cli import main
+
+    ssp = chain(tmp_path, test_fmus)
+    one, two = tmp_path / "one.csv", tmp_path / "two.csv"
+    assert main(["run", str(ssp), "--step-size", "0.01", "-o", str(one)]) == 0
+    assert main(["run", str(ssp), "--step-size", "0.01", "-o", str(two), "--jobs", "2",
+                 "--place", "g1=1", "--place", "i2=1"]) == 0
+    assert "(jacobi, 2 processes, " in capsys.readouterr().out
+    assert one.read_bytes() == two.read_bytes()
+    assert_all_ended(workers)
+    assert main(["run", str(ssp), "--step-size", "0.1", "--jobs", "2", "--place", "g9=1"]) == 1
+    assert "error: --place g9=1: no component 'g9' (components: src, g1, i1, i2, g2)" in \
+        capsys.readouterr().err
+    for argv, message in ((["--jobs", "2", "--algorithm", "gauss-seidel"],
+                           "--jobs 2 needs --algorithm jacobi"),
+                          (["--place", "g1=1"], "--place needs --jobs N with N > 1"),
+                          (["--jobs", "2", "--place", "g1"], "expected COMPONENT=K"),
+                          (["--jobs", "2", "--place", "g1=1", "--place", "g1=0"],
+                           "g1 is placed twice"),
+                          (["--jobs", "0"], "must be >= 1, got 0")):
+        with pytest.raises(SystemExit) as exit_:
+            main(["run", str(ssp), *argv])
+        assert exit_.value.code == 2
+        assert message in capsys.readouterr().err
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as stat:
+                    fields = stat.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry))
+    return found
+
+
+def test_ctrl_c_to_the_process_group_stops_a_parallel_run_cleanly(tmp_path, test_fmus):
+    # Ctrl-C in a terminal signals the whole foreground group: the workers ignore it and
+    # the orchestrator ends the run (exit 130, rows kept) and its workers.
+    ssp = chain(tmp_path, test_fmus)
+    out = tmp_path / "out.csv"
+    command = [sys.executable, "-m", "orchestrator", "run", str(ssp), "--step-size", "0.001",
+               "--stop-time", "10000", "--jobs", "2", "-o", str(out), "--no-progress"]
+    process = subprocess.Popen(command, cwd=ROOT, start_new_session=True,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not (out.exists() and out.stat().st_size > 1e5):
+            time.sleep(0.05)
+        workers = _children(process.pid)
+        assert workers, "no worker process"
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, err
+    assert "interrupted: run stopped (SIGINT)" in err
+    assert len(read_csv(out)) > 100
+    assert not [pid for pid in workers if _running(pid)]
