@@ -163,7 +163,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="run COMPONENT in process K (0 this one, 1..N-1 the workers); "
                           "repeatable; the components not placed are dealt out in SSD "
                           "order, starting with the last worker. Balance the processes' "
-                          "work (see --timing) for the best speed")
+                          "work for the best speed: --timing suggests a placement")
+    run.add_argument("--timing", action="store_true",
+                     help="after the run, print (to stderr) the microseconds per step "
+                          "spent in each component's FMI calls, per process, and a "
+                          "balanced --place for --jobs N (N = 2 when --jobs is 1)")
     run.add_argument("--no-progress", action="store_true",
                      help="no progress bar (it is shown only when stderr is a terminal)")
     run.add_argument("--quiet", "-q", action="store_true", help="no summary line")
@@ -210,19 +214,27 @@ def _run(args: argparse.Namespace) -> int:
             bar.n = done
             bar.refresh()
     started = time.perf_counter()
+    timing = {} if args.timing else None
     try:
         with stop_on_signals():
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
                 output=args.output, record=args.record, in_memory=False, progress=progress,
-                jobs=args.jobs, placement=args.place, **overrides(args))
+                jobs=args.jobs, placement=args.place, timing=timing, **overrides(args))
+        if bar is not None:
+            bar.close()
+            bar = None
+        if not args.quiet:
+            processes = f", {args.jobs} processes" if args.jobs > 1 else ""
+            print(f"wrote {args.output} ({args.algorithm}{processes}, "
+                  f"{time.perf_counter() - started:.2f} s)", flush=True)
     finally:
         if bar is not None:
             bar.close()
-    if not args.quiet:
-        processes = f", {args.jobs} processes" if args.jobs > 1 else ""
-        print(f"wrote {args.output} ({args.algorithm}{processes}, "
-              f"{time.perf_counter() - started:.2f} s)")
+        if timing:  # also after a failure: the steps up to it
+            from orchestrator.parallel import format_timing
+
+            print(format_timing(timing, args.jobs), file=sys.stderr)
     return 0
 
 

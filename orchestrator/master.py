@@ -55,6 +55,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
+from time import perf_counter
 from typing import Protocol
 
 import numpy as np
@@ -260,6 +261,12 @@ class Master:
         Relative tolerance of the fixed-point iterations.
     max_iterations : int
         Most passes of a fixed-point iteration.
+    timing : bool
+        Measure the time of every FMI call of the stepping loop (a timer around each
+        costs some 0.2 us): :attr:`timing` then holds, after :meth:`simulate`, the
+        seconds spent in each component's calls, in the orchestrator's own transfers
+        (gathers, recorded rows, observers: ``"(orchestrator)"``) and the whole
+        stepping time (``"(stepping)"``).
 
     Raises
     ------
@@ -274,13 +281,14 @@ class Master:
     def __init__(self, config: SystemConfig, slaves: Mapping[str, Slave], *,
                  algorithm: str = "jacobi", loop: str = "error",
                  record: Sequence[str] | None = None, tolerance: float = 1e-10,
-                 max_iterations: int = 100):
+                 max_iterations: int = 100, timing: bool = False):
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
         if loop not in LOOP_MODES:
             raise ValueError(f"loop must be one of {LOOP_MODES}, got {loop!r}")
         self.config = config
         self.slaves = dict(slaves)
+        self.timing: dict[str, float] | None = {} if timing else None
         self.algorithm = algorithm
         self.loop = loop
         self.tolerance = tolerance
@@ -608,6 +616,7 @@ class Master:
         self._gauss_seidel = stages
         self._workers: list[tuple] = []
         if self._pool is None:
+            self._time_calls()
             return
         # Jacobi with workers: the master's own components, and per worker the handles
         # of its calls in the order of the sequential step, with their names.
@@ -628,6 +637,40 @@ class Master:
                      + [(p.name, "fmi2DoStep") for p in mine]
                      + [(p.name, "fmi2Get*") for p in mine for _ in p.get_calls])
             self._workers.append((worker, plan, names))
+        self._time_calls()
+
+    def _time_calls(self) -> None:
+        """With ``timing``: a timer around every call of the stepping loops."""
+        if self.timing is None:
+            return
+        spent = self.timing
+        spent.update(dict.fromkeys(self.config.components, 0.0))
+        spent.update({"(orchestrator)": 0.0, "(stepping)": 0.0})
+
+        def timed(call, key):
+            if call is None:
+                return None
+
+            def run(*args):
+                start = perf_counter()
+                try:
+                    return call(*args)
+                finally:
+                    spent[key] += perf_counter() - start
+            if id(call) in self._names:
+                self._names[id(run)] = self._names[id(call)]
+            self._keep_timers.append(run)
+            return run
+
+        self._keep_timers: list[Callable] = []
+        gathers, setters, steppers, getters = self._jacobi
+        self._jacobi = ([timed(f, "(orchestrator)") for f in gathers],
+                        *([timed(f, self._names[id(f)][0]) for f in calls]
+                          for calls in (setters, steppers, getters)))
+        self._gauss_seidel = [(timed(g, "(orchestrator)"), timed(a, name), timed(b, name),
+                               timed(c, name), name)
+                              for g, a, b, c, name in self._gauss_seidel]
+        self._fill_row = timed(self._fill_row, "(orchestrator)")
 
     def simulate(self, start_time: float, step_size: float, n_steps: int,
                  observers: Sequence[Observer] = (),
@@ -665,6 +708,26 @@ class Master:
         if step_size <= 0.0:
             raise ValueError(f"step_size must be > 0 s, got {step_size}")
         observe = [o.observe for o in observers]
+        if self.timing is not None:
+            observe = [self._keep_observer(f) for f in observe]
+        started = perf_counter()
+        try:
+            return self._simulate(start_time, step_size, n_steps, observe, progress)
+        finally:
+            if self.timing is not None:
+                self.timing["(stepping)"] += perf_counter() - started
+
+    def _keep_observer(self, call: Callable) -> Callable:
+        spent = self.timing
+
+        def observe(row):
+            start = perf_counter()
+            call(row)
+            spent["(orchestrator)"] += perf_counter() - start
+        return observe
+
+    def _simulate(self, start_time: float, step_size: float, n_steps: int, observe: list,
+                  progress) -> int:
         row = self._fill_row(start_time)
         for call in observe:
             call(row)
@@ -727,7 +790,7 @@ class Master:
         entered = []
         try:
             for worker, plan, _ in self._workers:
-                worker.enter(plan)
+                worker.enter(plan, timing=self.timing is not None)
                 entered.append(worker)
             for k0 in range(0, n_steps, chunk):
                 if _STOP_REQUEST:
@@ -746,6 +809,8 @@ class Master:
                     worker.leave()
                 except SimulationError as exc:
                     failure = failure or ("died", exc)
+            if self.timing is not None:
+                self._add_worker_timing()
         if failure is None:
             return
         kind, *details = failure
@@ -757,6 +822,16 @@ class Master:
         for name in exc.components:
             self._state[name] = "failed"
         raise exc
+
+    def _add_worker_timing(self) -> None:
+        """The workers' call times, added per component (a dead worker's are lost)."""
+        for worker, _, names in self._workers:
+            try:
+                spent = worker.spent()
+            except SimulationError:
+                continue
+            for (component, _), seconds in zip(names, spent, strict=True):
+                self.timing[component] += seconds
 
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
                       observe: list) -> tuple | None:

@@ -47,6 +47,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Mapping, Sequence
 from multiprocessing.connection import Connection
 from multiprocessing.reduction import recv_handle, send_handle
@@ -57,7 +58,7 @@ import numpy as np
 from orchestrator.errors import SimulationError, SspError
 
 __all__ = ["WorkerPool", "ProxySlave", "RemoteCall", "WorkerError", "PlacementError", "place",
-           "worker_main", "STEP", "RAISED"]
+           "balance", "format_timing", "worker_main", "STEP", "RAISED"]
 
 # Control block of one worker: int64 slots, then float64 slots.
 _SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
@@ -106,6 +107,44 @@ def place(components: Sequence[str], jobs: int,
             result[name] = (jobs - 1 - turn) % jobs
             turn += 1
     return result
+
+
+def balance(costs: Mapping[str, float], jobs: int, own: float = 0.0) -> dict[str, int]:
+    """A placement of components with the given costs on ``jobs`` processes: the most
+    costly first, each on the process with the least so far (process 0 starting at
+    ``own``, the orchestrator's work); ties go to the lower process."""
+    load = [own] + [0.0] * (jobs - 1)
+    result = {}
+    for name in sorted(costs, key=lambda n: -costs[n]):
+        k = min(range(jobs), key=lambda j: load[j])
+        result[name] = k
+        load[k] += costs[name]
+    return {name: result[name] for name in costs}
+
+
+def format_timing(timing: Mapping, jobs: int) -> str:
+    """The report of ``run(..., timing=...)``: microseconds per step per component and
+    process, and the placement :func:`balance` suggests for ``jobs`` processes (2 when
+    the run had one)."""
+    seconds, steps, process = timing["seconds"], max(timing["steps"], 1), timing["process"]
+    per_step = {name: 1e6 * seconds[name] / steps for name in process}
+    own = 1e6 * seconds["(orchestrator)"] / steps
+    lines = [f"timing: {steps} steps, stepping {seconds['(stepping)']:.3f} s = "
+             f"{1e6 * seconds['(stepping)'] / steps:.1f} us per step; us per step inside "
+             "each component's FMI calls:"]
+    for k in sorted(set(process.values())):
+        mine = [n for n in process if process[n] == k]
+        total = sum(per_step[n] for n in mine) + (own if k == 0 else 0.0)
+        lines.append(f"  process {k}: {total:.1f}")
+        if k == 0:
+            lines.append(f"    {'(orchestrator: transfers, rows)':34s} {own:8.1f}")
+        for name in sorted(mine, key=lambda n: -per_step[n]):
+            lines.append(f"    {name:34s} {per_step[name]:8.1f}")
+    target = jobs if jobs > 1 else 2
+    suggestion = balance(per_step, target, own)
+    lines.append(f"balanced for --jobs {target}: " + " ".join(
+        f"--place {name}={k}" for name, k in suggestion.items()))
+    return "\n".join(lines)
 
 
 class PlacementError(SspError, ValueError):
@@ -240,10 +279,15 @@ class _Worker:
         except (EOFError, OSError):
             raise self._died() from None
 
-    def enter(self, plan: tuple[list[int], list[int], list[int]]) -> None:
-        """Hand the worker its step plan and start its stepping loop."""
-        self.request("hot", plan, self.seq)
+    def enter(self, plan: tuple[list[int], list[int], list[int]], timing: bool = False) -> None:
+        """Hand the worker its step plan and start its stepping loop (``timing``: with a
+        timer around each call; :meth:`spent` reads them after :meth:`leave`)."""
+        self.request("hot", plan, self.seq, timing)
         self.hot = True
+
+    def spent(self) -> list[float]:
+        """Seconds in each call of the last plan (in plan order), with ``timing``."""
+        return self.request("timing")
 
     def leave(self) -> None:
         """End the worker's stepping loop (it answers requests again)."""
@@ -506,6 +550,7 @@ class _WorkerState:
         self.slaves: dict = {}
         self.calls: list[Callable] = []
         self.shared: mmap.mmap | None = None
+        self.spent: list[float] = []
         self.parent = os.getppid()
 
     def serve(self) -> None:
@@ -552,6 +597,8 @@ class _WorkerState:
                 elif op == "call":
                     handle, call_args = args
                     reply = ("ok", self.calls[handle](*call_args))
+                elif op == "timing":
+                    reply = ("ok", self.spent)
                 elif op == "messages":
                     slave = self.slaves.get(args[0])
                     reply = ("ok", [] if slave is None else list(slave.messages))
@@ -562,7 +609,7 @@ class _WorkerState:
                     reply = ("ok", None)
                 elif op == "hot":
                     self.conn.send(("ok", None))
-                    if not self.step_loop(*args[0], seq=args[1]):
+                    if not self.step_loop(*args[0], seq=args[1], timing=args[2]):
                         return  # the master is gone
                     continue
                 else:
@@ -574,14 +621,20 @@ class _WorkerState:
             self.conn.send(reply)
 
     def step_loop(self, set_handles: list[int], step_handles: list[int],
-                  get_handles: list[int], seq: int) -> bool:
+                  get_handles: list[int], seq: int, timing: bool = False) -> bool:
         """Run posted steps until told to leave (True) or the master is gone (False).
 
         ``seq`` is the master's sequence number before its first post: the master may
-        post before this loop starts looking."""
-        setters = [self.calls[i] for i in set_handles]
-        steppers = [self.calls[i] for i in step_handles]
-        getters = [self.calls[i] for i in get_handles]
+        post before this loop starts looking. ``timing``: :attr:`spent` accumulates the
+        seconds of each call, in plan order."""
+        calls = [self.calls[i] for i in (*set_handles, *step_handles, *get_handles)]
+        self.spent = [0.0] * len(calls)
+        if timing:
+            calls = [self._timed(call, k) for k, call in enumerate(calls)]
+        n_set, n_step = len(set_handles), len(step_handles)
+        setters = calls[:n_set]
+        steppers = calls[n_set:n_set + n_step]
+        getters = calls[n_set + n_step:]
         ints, floats, parent = self.ints, self.floats, self.parent
         while True:
             spins = 0
@@ -627,6 +680,17 @@ class _WorkerState:
             if text is not None:
                 self.conn.send(text)
             ints[_DONE] = seq
+
+    def _timed(self, call: Callable, k: int) -> Callable:
+        spent = self.spent
+
+        def run(*args):
+            start = time.perf_counter()
+            try:
+                return call(*args)
+            finally:
+                spent[k] += time.perf_counter() - start
+        return run
 
     def free_all(self) -> None:
         for slave in self.slaves.values():

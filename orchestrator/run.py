@@ -101,7 +101,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                     loop: str = "error", record: Sequence[str] | None = None,
                     output: str | Path | None = None, in_memory: bool = True,
                     progress: Callable[[int, int], None] | None = None,
-                    tolerance: float = 1e-10) -> np.ndarray | None:
+                    tolerance: float = 1e-10, timing: dict | None = None) -> np.ndarray | None:
     """Run already instantiated slaves; terminate and free them all in any case.
 
     Parameters
@@ -124,6 +124,8 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
     progress : callable (done, total), optional
     tolerance : float
         Relative tolerance of fixed-point iterations.
+    timing : dict, optional
+        Filled with where the stepping time went (see :func:`run`).
 
     Returns
     -------
@@ -146,7 +148,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
             config, start_time, stop_time, step_size,
             {n: s.model for n, s in slaves.items()})
         master = Master(config, slaves, algorithm=algorithm, loop=loop, record=record,
-                        tolerance=tolerance)
+                        tolerance=tolerance, timing=timing is not None)
         if output is not None:
             observers.append(CsvObserver(output))
         if memory is not None:
@@ -154,7 +156,13 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         for observer in observers:
             observer.start(master.columns, n_steps + 1)
         master.initialize(t0, stop)
-        master.simulate(t0, h, n_steps, observers, progress=progress)
+        try:
+            master.simulate(t0, h, n_steps, observers, progress=progress)
+        finally:
+            if timing is not None:
+                timing.update(seconds=dict(master.timing), steps=n_steps, process={
+                    name: getattr(getattr(s, "worker", None), "index", 0)
+                    for name, s in slaves.items()})
     except SimulationError as exc:
         if memory is not None:
             exc.result = memory.result()
@@ -183,7 +191,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         release_gil: bool = False, tolerance: float = 1e-10,
         parameter_sets: Sequence[str | Path] = (),
         parameters: Mapping[str, object] | None = None, jobs: int = 1,
-        placement: Mapping[str, int] | None = None) -> np.ndarray | None:
+        placement: Mapping[str, int] | None = None,
+        timing: dict | None = None) -> np.ndarray | None:
     """Load, validate, build and run an SSP package.
 
     Parameters
@@ -222,6 +231,12 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     placement : mapping of str to int, optional
         Process of a component, ``0`` this one, ``1..jobs-1`` a worker; the others are
         dealt out in order (:func:`orchestrator.parallel.place`).
+    timing : dict, optional
+        Filled (also when the run fails) with ``seconds``: the stepping loop's seconds
+        inside each component's FMI calls, ``"(orchestrator)"`` (its gathers, rows and
+        observers) and ``"(stepping)"`` (the whole loop); ``steps``; ``process``: where
+        each component ran. A timer around every call costs some 0.2 us each.
+        :func:`orchestrator.parallel.format_timing` prints it.
 
     Returns
     -------
@@ -257,7 +272,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,
-                               progress=progress, tolerance=tolerance)
+                               progress=progress, tolerance=tolerance, timing=timing)
     finally:
         if pool is not None:
             pool.close()  # at once if nothing runs in it; else closed already

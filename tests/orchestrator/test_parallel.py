@@ -283,3 +283,42 @@ def test_ctrl_c_to_the_process_group_stops_a_parallel_run_cleanly(tmp_path, test
     assert "interrupted: run stopped (SIGINT)" in err
     assert len(read_csv(out)) > 100
     assert not [pid for pid in workers if _running(pid)]
+
+
+def test_balance_places_the_most_costly_first_on_the_least_loaded_process():
+    costs = {"a": 10.0, "b": 60.0, "c": 25.0, "d": 50.0, "e": 5.0}
+    # Loads [15, 0]: b -> 1 [15, 60], d -> 0 [65, 60], c -> 1 [65, 85], a -> 0 [75, 85],
+    # e -> 0 [80, 85].
+    assert parallel.balance(costs, 2, own=15.0) == {"a": 0, "b": 1, "c": 1, "d": 0, "e": 0}
+    assert parallel.balance(costs, 1) == dict.fromkeys(costs, 0)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_timing_accounts_for_the_stepping_time(tmp_path, test_fmus, workers, jobs, capsys):
+    from orchestrator.cli import main
+
+    ssp = chain(tmp_path, test_fmus)
+    timing = {}
+    expected = run(ssp, step_size=0.001)
+    result = run(ssp, step_size=0.001, jobs=jobs, timing=timing)
+    for name in expected.dtype.names:  # timers change no value
+        assert np.array_equal(result[name], expected[name])
+    seconds, process = timing["seconds"], timing["process"]
+    assert timing["steps"] == 2000
+    assert set(process) == {"src", "g1", "i1", "i2", "g2"}
+    assert all(v > 0.0 for v in seconds.values()), seconds
+    # Each process's calls and the orchestrator's transfers run inside the stepping loop.
+    for k in set(process.values()):
+        inside = sum(seconds[n] for n in process if process[n] == k)
+        if k == 0:
+            inside += seconds["(orchestrator)"]
+        assert inside < seconds["(stepping)"]
+    if jobs == 1:  # one process: the parts nearly add up to the loop (its own overhead)
+        parts = sum(v for n, v in seconds.items() if n != "(stepping)")
+        assert 0.5 * seconds["(stepping)"] < parts
+    assert main(["run", str(ssp), "--step-size", "0.01", "-o", str(tmp_path / "t.csv"),
+                 "--timing", "--jobs", str(jobs)]) == 0
+    err = capsys.readouterr().err
+    assert "timing: 200 steps, stepping" in err and "process 0:" in err
+    assert "(orchestrator: transfers, rows)" in err
+    assert "balanced for --jobs 2: --place src=" in err
