@@ -29,7 +29,11 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   build/ssp/cooperative.ssp --output x.csv`` does): wall time, real-time factor and
   microseconds per step, in memory, with the CSV by the writer process (the default)
   and with the CSV formatted in-process, best of ``--repeats``; and the command line
-  itself (interpreter start and imports included). ``--whole-run-only`` prints just that.
+  itself (interpreter start and imports included). In memory, with the CSV and on the
+  command line also in two processes (``jobs=2``, the placement
+  :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`; in memory also the placement the
+  orchestrator deals out by itself). The repeats are the outer loop, so that every mode
+  meets the same machine load. ``--whole-run-only`` prints just that.
 
 * where a step goes (``--floor-only`` prints just that): the default run with the real
   FMUs and with their no-op twins (:func:`noop_twin`: the same FMUs, modelDescriptions

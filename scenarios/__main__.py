@@ -38,7 +38,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     csv_path = out / f"{exp.name}.csv"
     t0 = time.perf_counter()
     result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm,
-                 jobs=jobs, placement=ex.placement(jobs), **(overrides or {}))
+                 jobs=jobs, placement=ex.placement(jobs, exp.scheme), **(overrides or {}))
     wall = time.perf_counter() - t0
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
     plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse)
@@ -65,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="master algorithm (default: jacobi)")
     ap.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
                     help="processes stepping the FMUs of a run (Jacobi only; default 1; "
-                         "2 places the components as scenarios.experiments."
-                         "PLACEMENT_TWO_PROCESSES says); the results are the same")
+                         "2 places the components as scenarios.experiments.placement "
+                         "says); the results are the same")
     ap.add_argument("--no-animation", action="store_true",
                     help="demo: skip the 3D animation")
     add_override_arguments(ap)

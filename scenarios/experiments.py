@@ -76,12 +76,19 @@ STOP_TIME = 8.0
 #: counted on its side: about 101 us in the worker against 108 in the master.
 PLACEMENT_TWO_PROCESSES = {"trajectory": 1, "irb6": 0, "irb2000": 1, "contact": 0,
                            "disturbance": 0, "controller": 1, "fref": 0}
+#: The same for position control (no controller, no F_ref source): 64 us in the worker
+#: against 74 in the master.
+PLACEMENT_TWO_PROCESSES_POSITION = {"trajectory": 1, "irb6": 0, "irb2000": 0, "contact": 1,
+                                    "disturbance": 0}
 
 
-def placement(jobs: int) -> dict[str, int] | None:
-    """The placement of the components for ``jobs`` processes: the balanced one for two,
-    else None (the orchestrator deals them out in SSD order)."""
-    return dict(PLACEMENT_TWO_PROCESSES) if jobs == 2 else None
+def placement(jobs: int, scheme: str = "admittance") -> dict[str, int] | None:
+    """The placement of a scheme's components for ``jobs`` processes: the balanced one for
+    two, else None (the orchestrator deals them out in SSD order)."""
+    if jobs != 2:
+        return None
+    return dict(PLACEMENT_TWO_PROCESSES if SCHEMES[scheme] else
+                PLACEMENT_TWO_PROCESSES_POSITION)
 
 
 #: The force reference of 5.6, "(1 2 3) N for the forces and (200 100 50) Nmm for the torques".
