@@ -528,8 +528,10 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
     try:
         if pool is None and any(processes.values()):
             pool = WorkerPool(jobs - 1)
-        for name, component in config.components.items():
-            fmu = Path(component.fmu)
+        # The workers' components first: they are created there while this process
+        # creates its own.
+        for name in sorted(config.components, key=lambda n: processes[n] == 0):
+            fmu = Path(config.components[name].fmu)
             model = (models or {}).get(name) or read_model_info(fmu)
             where = unpacked_fmu(fmu, model)
             if processes[name]:
@@ -541,6 +543,7 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
                                                release_gil=release_gil)
         if pool is not None:
             pool.collect()
+        slaves = {name: slaves[name] for name in config.components}
     except BaseException:
         for slave in slaves.values():
             slave.free()
