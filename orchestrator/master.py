@@ -52,6 +52,7 @@ Python exception of the slave).
 from __future__ import annotations
 
 import re
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -64,9 +65,11 @@ from orchestrator.build import BUFFER_DTYPES, FMI2_FATAL, ModelInfo, status_name
 from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
-from orchestrator.parallel import RAISED, STEP, WorkerError
+from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, WorkerError
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
+#: Order of the phases of a Jacobi step, for reporting the first failure of a step.
+_PHASES = {"fmi2Set*": 0, "fmi2DoStep": 1, "fmi2Get*": 2}
 LOOP_MODES = ("error", "iterate")
 TYPES = ("Real", "Integer", "Boolean")
 
@@ -477,8 +480,9 @@ class Master:
     def _raised(self, component: str, function: str, exc: BaseException, time: float) -> None:
         self._state[component] = "failed"
         slave = self.slaves[component]
+        type_name = getattr(exc, "type_name", type(exc).__name__)  # WorkerError: its own
         raise SimulationError(f"component {component!r}: {function} raised "
-                              f"{type(exc).__name__}: {exc} at t = {time:.12g} s",
+                              f"{type_name}: {exc} at t = {time:.12g} s",
                               component=component, time=time,
                               log=list(slave.messages)) from exc
 
@@ -615,6 +619,7 @@ class Master:
                 stages.append((p.gather, p.setter, p.stepper, p.getter, p.name))
         self._gauss_seidel = stages
         self._workers: list[tuple] = []
+        self._order = {name: i for i, name in enumerate(self._ports)}
         if self._pool is None:
             self._time_calls()
             return
@@ -786,42 +791,58 @@ class Master:
                            observe: list, progress) -> None:
         """:meth:`simulate` with workers: their stepping loops run for the whole call;
         a failure is reported after they left it (its FMU log is read from them)."""
-        failure = None
+        failures: list[tuple] = []
         entered = []
         try:
             for worker, plan, _ in self._workers:
-                worker.enter(plan, timing=self.timing is not None)
                 entered.append(worker)
+                worker.enter(plan, timing=self.timing is not None)
             for k0 in range(0, n_steps, chunk):
                 if _STOP_REQUEST:
                     t = t0 + k0 * h
                     raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; "
                                       f"the rows up to that time are kept", _STOP_REQUEST[0])
                 k1 = min(n_steps, k0 + chunk)
-                failure = self._run_parallel(t0, h, k0, k1, observe)
-                if failure is not None:
+                failures = self._run_parallel(t0, h, k0, k1, observe)
+                if failures:
                     break
                 if progress is not None:
                     progress(k1, n_steps)
         finally:
+            # A step still running (an exception cut the loop) gets a few seconds, half a
+            # second after a KeyboardInterrupt (a second Ctrl-C: stop at once).
+            cut = sys.exc_info()[0]
+            timeout = 0.5 if cut is not None and issubclass(cut, KeyboardInterrupt) else \
+                _TEARDOWN_TIMEOUT
             for worker in entered:
                 try:
-                    worker.leave()
+                    worker.leave(timeout)
                 except SimulationError as exc:
-                    failure = failure or ("died", exc)
+                    failures.append((-1, -1, "died", exc))
             if self.timing is not None:
                 self._add_worker_timing()
-        if failure is None:
+        if not failures:
             return
-        kind, *details = failure
+        # Every component that failed in this step is marked (an fmi2Fatal instance is
+        # never freed); the one reported is the first in the sequential step's order.
+        for *_, kind, detail in failures:
+            if kind == "died":
+                for name in detail.components:
+                    self._state[name] = "failed"
+            else:
+                component, _, status, _ = detail
+                self._state[component] = ("fatal" if kind == "status" and status == FMI2_FATAL
+                                          else "failed")
+        *_, kind, detail = min(failures, key=lambda f: (f[0], f[1]))
+        if kind == "died":
+            raise detail
+        component, function, status_or_exc, time = detail
         if kind == "status":
-            self._fail(*details)
-        if kind == "raised":
-            self._raised(*details)
-        exc = details[0]
-        for name in exc.components:
-            self._state[name] = "failed"
-        raise exc
+            self._fail(component, function, status_or_exc, time)
+        if kind == "remote-raised":
+            type_name, message = status_or_exc.raised()
+            status_or_exc = WorkerError(type_name, message)
+        self._raised(component, function, status_or_exc, time)
 
     def _add_worker_timing(self) -> None:
         """The workers' call times, added per component (a dead worker's are lost)."""
@@ -833,9 +854,18 @@ class Master:
             for (component, _), seconds in zip(names, spent, strict=True):
                 self.timing[component] += seconds
 
+    def _failure(self, kind: str, component: str, function: str, what, t: float,
+                 h: float) -> tuple:
+        """A failure sortable in the sequential step's order: phase (set, step, get),
+        then component order; a get fails at ``t + h``."""
+        phase = _PHASES[function]
+        return (phase, self._order[component], kind,
+                (component, function, what, t + h if phase == 2 else t))
+
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
-                      observe: list) -> tuple | None:
-        """Steps ``k0..k1`` of Jacobi with workers; the first failure, or None."""
+                      observe: list) -> list[tuple]:
+        """Steps ``k0..k1`` of Jacobi with workers; the failures of the first step that
+        had any (see :meth:`_failure`), or an empty list."""
         gathers, setters, steppers, getters = self._jacobi
         workers = self._workers
         fill = self._fill_row
@@ -846,49 +876,52 @@ class Master:
                 f()
             for worker, _, _ in workers:
                 worker.post(STEP, t, h)
-            failure = f = None
+            failures = []
+            f = None
             try:
                 for f in setters:
                     status = f()
                     if status > 1:
-                        failure = ("status", *names[id(f)], status, t)
+                        failures.append(self._failure("status", *names[id(f)], status, t, h))
                         break
                 else:
                     for f in steppers:
                         status = f(t, h, 1)
                         if status > 1:
-                            failure = ("status", *names[id(f)], status, t)
+                            failures.append(self._failure("status", *names[id(f)], status,
+                                                          t, h))
                             break
                     else:
                         for f in getters:
                             status = f()
                             if status > 1:
-                                failure = ("status", *names[id(f)], status, t + h)
+                                failures.append(self._failure("status", *names[id(f)],
+                                                              status, t, h))
                                 break
             except Exception as exc:  # a Python slave raised inside its call
                 if id(f) not in names:
                     raise
-                failure = ("raised", *names[id(f)], exc, t)
+                failures.append(self._failure("raised", *names[id(f)], exc, t, h))
             for worker, _, worker_names in workers:
                 try:
                     status, index = worker.wait()
                 except SimulationError as exc:
-                    failure = failure or ("died", exc)
+                    failures.append((-1, -1, "died", exc))
                     continue
-                if status and failure is None:
+                if status:
                     component, function = worker_names[index]
                     if status == RAISED:
-                        failure = ("raised", component, function,
-                                   WorkerError(worker.raised_text()), t)
+                        failures.append(self._failure("remote-raised", component, function,
+                                                      worker, t, h))
                     else:
-                        failure = ("status", component, function, status,
-                                   t + h if function == "fmi2Get*" else t)
-            if failure is not None:
-                return failure
+                        failures.append(self._failure("status", component, function,
+                                                      status, t, h))
+            if failures:
+                return failures
             row = fill(t0 + (k + 1) * h)
             for f in observe:
                 f(row)
-        return None
+        return []
 
     def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list) -> None:
         stages = self._gauss_seidel

@@ -27,14 +27,20 @@ The results are those of the sequential Jacobi master to the bit: each component
 the same calls with the same values; only calls of different components overlap.
 
 Failures: an FMU's status above ``fmi2Warning`` in a worker is reported like one in the
-master (component, FMI function, time, log). A worker that dies (a crash in an FMU) ends
-the run with a :class:`~orchestrator.errors.SimulationError` naming its components and
-how it ended; the rows before are kept. A worker whose master dies frees its FMUs and
-exits. Workers ignore SIGINT and SIGTERM: the master's stop request ends the run and
-then the workers.
+master (component, FMI function, time, log). When components fail in one step in
+several processes, each is marked failed (an fmi2Fatal one is then abandoned, not
+freed) and the first in the sequential step's order (set, step, get; component order)
+is reported. A worker that dies (a crash in an FMU) ends the run with a
+:class:`~orchestrator.errors.SimulationError` naming its components, how it ended and
+the step; the rows before are kept. Workers ignore SIGINT and SIGTERM: the master's stop
+request ends the run and then the workers; a step still running when a second Ctrl-C
+cuts the loop gets :data:`_TEARDOWN_TIMEOUT` seconds before its worker is killed. A
+worker whose master dies ends too: on Linux the kernel kills it at once
+(``PR_SET_PDEATHSIG``), even in the middle of an FMU call; elsewhere it frees its FMUs
+and exits when its stepping loop or its socket notices.
 
-POSIX only (file descriptors passed to the workers); the control block relies on the
-store order of x86-64 (tested there).
+POSIX on x86-64 only: file descriptors are passed to the workers, and the control
+block's handshake relies on x86-64 keeping stores in order (refused elsewhere).
 """
 
 from __future__ import annotations
@@ -42,12 +48,13 @@ from __future__ import annotations
 import atexit
 import mmap
 import os
+import platform
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
-import time
+import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from multiprocessing.connection import Connection
 from multiprocessing.reduction import recv_handle, send_handle
@@ -70,8 +77,10 @@ RAISED = -1
 #: Spins before a waiting process starts yielding the CPU, and between liveness checks.
 _SPINS_BEFORE_YIELD = 2000
 _SPINS_PER_CHECK = 4096
-#: Seconds a worker gets to exit after the master asked it to.
+#: Seconds a worker gets to exit after the master asked it to, and to finish a step still
+#: running when a run is stopped (a second Ctrl-C) or ends in an error.
 _EXIT_TIMEOUT = 10.0
+_TEARDOWN_TIMEOUT = 5.0
 _ALIGN = 64
 
 
@@ -152,80 +161,154 @@ class PlacementError(SspError, ValueError):
 
 
 class WorkerError(Exception):
-    """A Python exception inside a worker's call (its text), for the master to report."""
+    """A Python exception inside a worker's call, for the master to report: ``type_name``
+    is the exception's class name, ``str()`` its message."""
+
+    def __init__(self, type_name: str, message: str):
+        super().__init__(message)
+        self.type_name = type_name
+
+
+def _shared_fd(size: int, name: str) -> int:
+    """A file descriptor of ``size`` zero bytes to map in several processes: anonymous
+    memory where the system has it (Linux ``memfd_create``), else an unlinked temporary
+    file."""
+    if hasattr(os, "memfd_create"):
+        fd = os.memfd_create(name)
+    else:
+        handle, path = tempfile.mkstemp(prefix=f"{name}_")
+        os.unlink(path)
+        fd = handle
+    try:
+        os.ftruncate(fd, size)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+#: The FMI function behind each slave method a request runs (for messages).
+_FMI_NAMES = {"setup_experiment": "fmi2SetupExperiment",
+              "enter_initialization_mode": "fmi2EnterInitializationMode",
+              "exit_initialization_mode": "fmi2ExitInitializationMode",
+              "terminate": "fmi2Terminate", "set_values": "fmi2Set* (parameters)",
+              "get_values": "fmi2Get*", "create": "fmi2Instantiate", "free": "fmi2FreeInstance"}
 
 
 class _Worker:
-    """One worker process: its socket, its control block and its components."""
+    """One worker process: its socket, its control block and its components.
+
+    Requests and their replies go in order over the socket; ``pending`` counts replies
+    not read yet. A request or reply cut in the middle (an exception while sending or
+    receiving) leaves the stream unusable: the worker is then only killed at close. The
+    stepping loop: :meth:`post` a step, :meth:`wait` for it; :meth:`leave` first waits
+    for a step still outstanding, so that the worker never misses a command.
+    """
 
     def __init__(self, index: int):
         self.index = index
         self.components: list[str] = []
-        ours, theirs = socket.socketpair()
-        control = tempfile.TemporaryFile(prefix="orchestrator_control_")
-        control.truncate(_CONTROL_BYTES)
-        root = str(Path(__file__).resolve().parent.parent)
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        code = ("from orchestrator.parallel import worker_main; "
-                f"worker_main({theirs.fileno()}, {control.fileno()})")
-        try:
-            self.process = subprocess.Popen(
-                [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control.fileno()),
-                stdin=subprocess.DEVNULL, env=env)
-        finally:
-            theirs.close()
-        self.conn = Connection(ours.detach())
-        self._map = mmap.mmap(control.fileno(), _CONTROL_BYTES)
-        control.close()
-        self.ints = memoryview(self._map).cast("q")
-        self.floats = memoryview(self._map).cast("d")
         self.seq = 0
         self.pending = 0
         self.hot = False
+        self.outstanding = False
+        self.broken = False
+        self.last_t = 0.0
         self.dead: str | None = None
+        self.process = None
+        ours, theirs = socket.socketpair()
+        control = _shared_fd(_CONTROL_BYTES, "orchestrator_control")
+        try:
+            root = str(Path(__file__).resolve().parent.parent)
+            env = dict(os.environ)
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+            code = ("from orchestrator.parallel import worker_main; "
+                    f"worker_main({theirs.fileno()}, {control})")
+            self.process = subprocess.Popen(
+                [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control),
+                stdin=subprocess.DEVNULL, env=env)
+            self._map = mmap.mmap(control, _CONTROL_BYTES)
+            self.conn = Connection(ours.detach())
+        except BaseException:
+            ours.close()
+            if self.process is not None:
+                self.process.kill()
+                self.process.wait()
+            raise
+        finally:
+            theirs.close()
+            os.close(control)
+        self.ints = memoryview(self._map).cast("q")
+        self.floats = memoryview(self._map).cast("d")
 
     # -- requests -----------------------------------------------------------------------
     def send(self, *message) -> None:
         """Send a request whose reply is read later (by :meth:`collect`)."""
-        if self.dead is not None:
+        if self.dead is not None or self.broken:
             raise self._died()
         try:
             self.conn.send(message)
         except OSError:
             raise self._died() from None
+        except BaseException:
+            self.broken = True
+            raise
         self.pending += 1
 
-    def collect(self) -> None:
-        """Read the replies of every request sent before; raise the first failure's."""
-        first = None
-        while self.pending:
-            self.pending -= 1
-            try:
-                self._reply()
-            except (SimulationError, WorkerError) as exc:
-                first = first or exc
-        if first is not None:
-            raise first
-
-    def request(self, *message):
-        """Send one request and return its reply's value; raise what the worker raised."""
-        self.collect()
-        self.send(*message)
-        self.pending -= 1
-        return self._reply()
-
-    def _reply(self):
+    def _recv(self, timeout: float | None = None):
+        if self.dead is not None or self.broken:
+            raise self._died()
         try:
-            kind, value = self.conn.recv()
+            if timeout is not None and not self.conn.poll(timeout):
+                self.broken = True
+                raise self._died(f": no answer within {timeout:g} s")
+            message = self.conn.recv()
         except (EOFError, OSError):
             raise self._died() from None
+        except BaseException:
+            self.broken = True
+            raise
+        self.pending -= 1
+        return message
+
+    @staticmethod
+    def _value(message):
+        kind, value = message
         if kind == "simulation":
             text, component, log = value
             raise SimulationError(text, component=component, log=log)
         if kind == "error":
-            raise WorkerError(value)
+            raise WorkerError(*value)
         return value
+
+    def collect(self, timeout: float | None = None) -> None:
+        """Read the replies of every request sent before; raise the first failure's."""
+        first = None
+        while self.pending:
+            try:
+                self._value(self._recv(timeout))
+            except WorkerError as exc:
+                first = first or exc
+            except SimulationError as exc:
+                if self.dead is not None:
+                    raise
+                first = first or exc
+        if first is not None:
+            raise first
+
+    def request(self, *message, during: str = "", timeout: float | None = None):
+        """Send one request and return its reply's value; raise what the worker raised
+        (a death as a SimulationError saying ``during`` what)."""
+        try:
+            if self.hot:
+                self.leave()
+            self.collect(timeout)
+            self.send(*message)
+            return self._value(self._recv(timeout))
+        except SimulationError as exc:
+            if self.dead is not None and during and not getattr(exc, "annotated", False):
+                raise self._died(during) from None
+            raise
 
     def what_ended(self) -> str:
         """How the process ended (after it did)."""
@@ -240,84 +323,108 @@ class _Worker:
                 return f"was killed by signal {-code}"
         return f"exited with status {code}"
 
-    def _died(self, during: str = "") -> SimulationError:
+    def _died(self, during: str = "", time: float | None = None) -> SimulationError:
         if self.dead is None:
             self.dead = self.what_ended()
         names = ", ".join(repr(c) for c in self.components) or "none"
         error = SimulationError(f"worker process {self.index} (components {names}) "
                                 f"{self.dead}{during}", component=self.components[0]
-                                if self.components else None)
+                                if self.components else None, time=time)
         error.components = list(self.components)
+        error.annotated = bool(during)
         return error
 
     # -- stepping -----------------------------------------------------------------------
     def post(self, command: int, t: float = 0.0, h: float = 0.0) -> None:
         """Start a step (or leave the stepping loop) in the worker."""
+        if command == STEP:
+            self.last_t = t
         self.floats[_T] = t
         self.floats[_H] = h
         self.ints[_CMD] = command
         self.seq += 1
+        self.outstanding = True
         self.ints[_SEQ] = self.seq
 
-    def wait(self) -> tuple[int, int]:
-        """Wait for the posted step; ``(status, index of the failed call)``; status 0 is
-        success, ``RAISED`` a Python exception (its text is then on the socket)."""
+    def wait(self, timeout: float | None = None) -> tuple[int, int]:
+        """Wait for what was posted; ``(status, index of the failed call)``: status 0 is
+        success, ``RAISED`` a Python exception (:meth:`raised` gives its text).
+
+        Raises SimulationError when the worker dies, or, with ``timeout`` (s), when it
+        has not answered by then (it is then killed)."""
         ints, seq = self.ints, self.seq
         spins = 0
+        deadline = None if timeout is None else _time.monotonic() + timeout
         while ints[_DONE] != seq:
             spins += 1
             if spins > _SPINS_BEFORE_YIELD:
                 os.sched_yield()
-                if spins % _SPINS_PER_CHECK == 0 and self.process.poll() is not None:
-                    self.hot = False
-                    raise self._died(f" in the step from t = {self.floats[_T]:.12g} s")
+                if spins % _SPINS_PER_CHECK == 0:
+                    if self.process.poll() is not None:
+                        self.hot = False
+                        raise self._died(f" in the step from t = {self.last_t:.12g} s",
+                                         self.last_t)
+                    if deadline is not None and _time.monotonic() > deadline:
+                        self.process.kill()
+                        self.hot = False
+                        self.dead = (f"was killed: its step from t = {self.last_t:.12g} s "
+                                     f"still ran {timeout:g} s after the run was stopped")
+                        raise self._died(time=self.last_t)
+        self.outstanding = False
         return ints[_STATUS], ints[_INDEX]
 
-    def raised_text(self) -> str:
-        try:
-            return self.conn.recv()
-        except (EOFError, OSError):
-            raise self._died() from None
+    def raised(self) -> tuple[str, str]:
+        """``(exception type, message)`` of the last step that raised (after :meth:`leave`)."""
+        return self.request("raised")
 
     def enter(self, plan: tuple[list[int], list[int], list[int]], timing: bool = False) -> None:
         """Hand the worker its step plan and start its stepping loop (``timing``: with a
         timer around each call; :meth:`spent` reads them after :meth:`leave`)."""
-        self.request("hot", plan, self.seq, timing)
-        self.hot = True
+        self.collect()
+        self.send("hot", plan, self.seq, timing)
+        self.hot = True  # from here on the worker is (or will be) in its loop
+        self.collect()
 
     def spent(self) -> list[float]:
         """Seconds in each call of the last plan (in plan order), with ``timing``."""
         return self.request("timing")
 
-    def leave(self) -> None:
-        """End the worker's stepping loop (it answers requests again)."""
-        if self.hot and self.dead is None:
-            self.post(_LEAVE)
+    def leave(self, timeout: float | None = None) -> None:
+        """End the worker's stepping loop (it answers requests again): first wait for a
+        step still outstanding, then post the leave command and wait for it."""
+        if not self.hot or self.dead is not None:
             self.hot = False
-            self.wait()
+            return
+        if self.outstanding:
+            self.wait(timeout)
+        self.post(_LEAVE)
+        self.wait(timeout)
+        self.hot = False
 
     def close(self) -> None:
-        """Ask the worker to exit; kill it when it does not within the timeout."""
-        if self.process.poll() is None:
+        """Ask the worker to exit (it frees its FMUs); kill it when it cannot be asked
+        or does not exit within the timeout."""
+        asked = False
+        try:
+            if self.process.poll() is None and self.dead is None and not self.broken:
+                self.leave(_TEARDOWN_TIMEOUT)
+                self.send("exit")
+                self.collect(_TEARDOWN_TIMEOUT)
+                asked = True
+        except (SimulationError, WorkerError):
+            pass
+        finally:
             try:
-                self.leave()
-            except SimulationError:
-                pass
-            try:
-                if self.dead is None:
-                    self.conn.send(("exit",))
-                    self.conn.recv()
-            except (EOFError, OSError):
-                pass
-            try:
+                if not asked and self.process.poll() is None:
+                    self.process.kill()
                 self.process.wait(timeout=_EXIT_TIMEOUT)
-            except subprocess.TimeoutExpired:
+            except BaseException:  # noqa: BLE001 - a worker is never left behind
                 self.process.kill()
                 self.process.wait()
-        self.conn.close()
-        self.ints.release()
-        self.floats.release()
-        self._map.close()
+            self.conn.close()
+            self.ints.release()
+            self.floats.release()
+            self._map.close()
 
 
 class WorkerPool:
@@ -331,6 +438,11 @@ class WorkerPool:
         if os.name != "posix":
             raise SspError("jobs > 1 needs a POSIX system (file descriptors passed to the "
                            "worker processes); run with jobs = 1")
+        if platform.machine().lower() not in ("x86_64", "amd64"):
+            # The control block's handshake relies on x86-64 keeping stores in order;
+            # elsewhere a worker could read a step's inputs before they are written.
+            raise SspError(f"jobs > 1 needs an x86-64 machine (this is "
+                           f"{platform.machine()!r}); run with jobs = 1")
         self.workers: list[_Worker] = []
         self._live: set[int] = set()
         self._shared: mmap.mmap | None = None
@@ -369,16 +481,15 @@ class WorkerPool:
         for n, dtype in sizes:
             offsets.append(total)
             total += -(-max(n, 1) * np.dtype(dtype).itemsize // _ALIGN) * _ALIGN
-        block = tempfile.TemporaryFile(prefix="orchestrator_buffers_")
+        block = _shared_fd(total, "orchestrator_buffers")
         try:
-            block.truncate(total)
-            self._shared = mmap.mmap(block.fileno(), total)
+            self._shared = mmap.mmap(block, total)
             for worker in self.workers:
                 worker.request("share", total)
-                send_handle(worker.conn, block.fileno(), worker.process.pid)
+                send_handle(worker.conn, block, worker.process.pid)
                 worker.request("shared")
         finally:
-            block.close()
+            os.close(block)
         arrays = [np.frombuffer(self._shared, dtype=dtype, count=n, offset=offset)
                   for (n, dtype), offset in zip(sizes, offsets, strict=True)]
         self._base = np.frombuffer(self._shared, dtype=np.uint8).ctypes.data
@@ -405,8 +516,14 @@ class WorkerPool:
             return
         self._closed = True
         _POOLS.discard(self)
+        first = None
         for worker in self.workers:
-            worker.close()
+            try:
+                worker.close()
+            except BaseException as exc:  # noqa: BLE001 - close the others, then raise
+                first = first or exc
+        if first is not None:
+            raise first
         if self._shared is not None:
             try:
                 self._shared.close()
@@ -436,7 +553,8 @@ class RemoteCall:
         self.handle = handle
 
     def __call__(self, *args) -> int:
-        return self.worker.request("call", self.handle, args)
+        return self.worker.request("call", self.handle, args,
+                                   during=" during an FMI call of initialization")
 
 
 class ProxySlave:
@@ -461,7 +579,8 @@ class ProxySlave:
         return self._messages
 
     def _method(self, method: str, *args):
-        return self.worker.request("method", self.name, method, args)
+        return self.worker.request("method", self.name, method, args,
+                                   during=f" during {_FMI_NAMES[method]} of {self.name!r}")
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> int:
         return self._method("setup_experiment", start_time, stop_time)
@@ -531,6 +650,10 @@ def worker_main(conn_fd: int, control_fd: int) -> None:
     # group reaches it too, and it ends the run and the workers in order.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    parent = os.getppid()
+    _die_with_parent()
+    if os.getppid() != parent or parent == 1:  # the master died before that
+        os._exit(1)
     conn = Connection(conn_fd)
     control = mmap.mmap(control_fd, _CONTROL_BYTES)
     os.close(control_fd)
@@ -542,7 +665,26 @@ def worker_main(conn_fd: int, control_fd: int) -> None:
         exit_process(0)
 
 
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this process when the master dies, even while an FMU call
+    holds it (``PR_SET_PDEATHSIG``); elsewhere the stepping loop and the socket notice."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 class _WorkerState:
+    """A worker's instances and call handles; :meth:`serve` answers the master.
+
+    ``fatal`` holds the GUIDs of FMUs one of whose instances returned ``fmi2Fatal``:
+    their instances are abandoned, never freed (see :meth:`Master.close`)."""
+
     def __init__(self, conn: Connection, ints: memoryview, floats: memoryview):
         self.conn = conn
         self.ints = ints
@@ -551,7 +693,16 @@ class _WorkerState:
         self.calls: list[Callable] = []
         self.shared: mmap.mmap | None = None
         self.spent: list[float] = []
+        self.owners: list[str] = []
+        self.fatal: set = set()
+        self.raised: tuple[str, str] = ("", "")
         self.parent = os.getppid()
+
+    def _status(self, name: str, status):
+        """``status`` of a call of ``name``'s instance, remembering an fmi2Fatal."""
+        if status == 4:
+            self.fatal.add(self.slaves[name].model.guid or name)
+        return status
 
     def serve(self) -> None:
         from orchestrator.build import FmuSlave
@@ -583,28 +734,37 @@ class _WorkerState:
                     reply = ("ok", None)
                 elif op == "method":
                     name, method, call_args = args
-                    reply = ("ok", getattr(self.slaves[name], method)(*call_args))
+                    result = getattr(self.slaves[name], method)(*call_args)
+                    self._status(name, result if isinstance(result, int) else None)
+                    reply = ("ok", result)
                 elif op == "bind":
                     name, kind_op, kind, vrs, offset, n = args
                     from orchestrator.build import BUFFER_DTYPES
                     buffer = np.frombuffer(self.shared, dtype=BUFFER_DTYPES[kind], count=n,
                                            offset=offset)
                     self.calls.append(getattr(self.slaves[name], kind_op)(kind, vrs, buffer))
+                    self.owners.append(name)
                     reply = ("ok", len(self.calls) - 1)
                 elif op == "stepper":
                     self.calls.append(self.slaves[args[0]].stepper())
+                    self.owners.append(args[0])
                     reply = ("ok", len(self.calls) - 1)
                 elif op == "call":
                     handle, call_args = args
-                    reply = ("ok", self.calls[handle](*call_args))
+                    reply = ("ok", self._status(self.owners[handle],
+                                                self.calls[handle](*call_args)))
                 elif op == "timing":
                     reply = ("ok", self.spent)
+                elif op == "raised":
+                    reply = ("ok", self.raised)
                 elif op == "messages":
                     slave = self.slaves.get(args[0])
                     reply = ("ok", [] if slave is None else list(slave.messages))
                 elif op in ("free", "abandon"):
                     slave = self.slaves.pop(args[0], None)  # None: its creation failed
                     if slave is not None:
+                        if (slave.model.guid or args[0]) in self.fatal:
+                            op = "abandon"
                         getattr(slave, op)()
                     reply = ("ok", None)
                 elif op == "hot":
@@ -617,7 +777,7 @@ class _WorkerState:
             except SimulationError as exc:
                 reply = ("simulation", (exc.message, exc.component, exc.log))
             except Exception as exc:  # reported to the master, which names the component
-                reply = ("error", f"{type(exc).__name__}: {exc}")
+                reply = ("error", (type(exc).__name__, str(exc)))
             self.conn.send(reply)
 
     def step_loop(self, set_handles: list[int], step_handles: list[int],
@@ -627,7 +787,8 @@ class _WorkerState:
         ``seq`` is the master's sequence number before its first post: the master may
         post before this loop starts looking. ``timing``: :attr:`spent` accumulates the
         seconds of each call, in plan order."""
-        calls = [self.calls[i] for i in (*set_handles, *step_handles, *get_handles)]
+        handles = (*set_handles, *step_handles, *get_handles)
+        calls = [self.calls[i] for i in handles]
         self.spent = [0.0] * len(calls)
         if timing:
             calls = [self._timed(call, k) for k, call in enumerate(calls)]
@@ -644,7 +805,7 @@ class _WorkerState:
                     os.sched_yield()
                     if spins % _SPINS_PER_CHECK == 0 and os.getppid() != parent:
                         return False
-            seq += 1
+            seq = ints[_SEQ]
             if ints[_CMD] == _LEAVE:
                 ints[_STATUS] = 0
                 ints[_DONE] = seq
@@ -672,30 +833,34 @@ class _WorkerState:
                             index += 1
                         else:
                             status = 0
-                text = None
-            except Exception as exc:  # a call raised: reported with its text
-                status, text = RAISED, f"{type(exc).__name__}: {exc}"
+            except Exception as exc:  # a call raised: the master asks for it after
+                status, self.raised = RAISED, (type(exc).__name__, str(exc))
+            if status == 4:
+                self._status(self.owners[handles[index]], status)
             ints[_INDEX] = index
             ints[_STATUS] = status if status > 1 or status == RAISED else 0
-            if text is not None:
-                self.conn.send(text)
             ints[_DONE] = seq
 
     def _timed(self, call: Callable, k: int) -> Callable:
         spent = self.spent
 
         def run(*args):
-            start = time.perf_counter()
+            start = _time.perf_counter()
             try:
                 return call(*args)
             finally:
-                spent[k] += time.perf_counter() - start
+                spent[k] += _time.perf_counter() - start
         return run
 
     def free_all(self) -> None:
-        for slave in self.slaves.values():
+        """Free what the master did not (it died, or stopped asking): abandon the
+        instances of FMUs that returned fmi2Fatal."""
+        for name, slave in self.slaves.items():
             try:
-                slave.free()
+                if (slave.model.guid or name) in self.fatal:
+                    slave.abandon()
+                else:
+                    slave.free()
             except Exception:  # noqa: BLE001 - the process ends in any case
                 pass
         self.slaves.clear()

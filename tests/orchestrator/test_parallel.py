@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -322,3 +323,56 @@ def test_timing_accounts_for_the_stepping_time(tmp_path, test_fmus, workers, job
     assert "timing: 200 steps, stepping" in err and "process 0:" in err
     assert "(orchestrator: transfers, rows)" in err
     assert "balanced for --jobs 2: --place src=" in err
+
+
+def test_an_interrupt_between_post_and_wait_does_not_hang(tmp_path, test_fmus, workers,
+                                                          monkeypatch):
+    # The step is posted while the worker is stopped; the exception cuts the loop before
+    # the master waits. Leaving must first wait for that step, then for the leave.
+    ssp = chain(tmp_path, test_fmus)
+    real_post = parallel._Worker.post
+    posted = []
+
+    def post(self, command, t=0.0, h=0.0):
+        if command == parallel.STEP and len(posted) == 10:
+            os.kill(self.process.pid, signal.SIGSTOP)
+            real_post(self, command, t, h)
+            threading.Timer(0.3, os.kill, (self.process.pid, signal.SIGCONT)).start()
+            raise KeyboardInterrupt
+        posted.append(t)
+        real_post(self, command, t, h)
+    monkeypatch.setattr(parallel._Worker, "post", post)
+    with pytest.raises(KeyboardInterrupt):
+        run(ssp, step_size=0.01, jobs=2, placement={"g1": 1})
+    assert_all_ended(workers)
+
+
+def test_an_interrupt_while_entering_the_stepping_loop_does_not_hang(tmp_path, test_fmus,
+                                                                    workers, monkeypatch):
+    ssp = chain(tmp_path, test_fmus)
+
+    def enter(self, plan, timing=False):
+        self.collect()
+        self.send("hot", plan, self.seq, timing)
+        self.hot = True
+        raise KeyboardInterrupt  # before the worker's answer is read
+    monkeypatch.setattr(parallel._Worker, "enter", enter)
+    with pytest.raises(KeyboardInterrupt):
+        run(ssp, step_size=0.01, jobs=3)
+    assert_all_ended(workers)
+
+
+def test_failures_in_one_step_in_two_processes_report_the_sequential_first(tmp_path,
+                                                                           test_fmus, workers):
+    # f1 (Fatal, in the worker) comes before f2 (Discard, in the master) in the step.
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f1", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
+             ("f2", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f1.u"), ("src.y", "f2.u")])
+    with pytest.raises(SimulationError) as sequential:
+        run(ssp, step_size=0.1)
+    with pytest.raises(SimulationError) as parallel_run:
+        run(ssp, step_size=0.1, jobs=2, placement={"f1": 1, "f2": 0, "src": 0})
+    assert str(parallel_run.value) == str(sequential.value)
+    assert str(sequential.value).startswith("component 'f1': fmi2DoStep returned fmi2Fatal")
+    assert_all_ended(workers)
