@@ -292,6 +292,7 @@ class Master:
         self.config = config
         self.slaves = dict(slaves)
         self.timing: dict[str, float] | None = {} if timing else None
+        self.steps_done = 0
         self.algorithm = algorithm
         self.loop = loop
         self.tolerance = tolerance
@@ -716,8 +717,15 @@ class Master:
         if self.timing is not None:
             observe = [self._keep_observer(f) for f in observe]
         started = perf_counter()
+        self.steps_done = 0
         try:
             return self._simulate(start_time, step_size, n_steps, observe, progress)
+        except SimulationError as exc:
+            if exc.time is not None and not isinstance(exc, Interrupted):
+                # The steps before the failed one (a chunk may have been under way).
+                done = int((exc.time - start_time) / step_size + 1e-9)
+                self.steps_done = max(self.steps_done, min(done, n_steps))
+            raise
         finally:
             if self.timing is not None:
                 self.timing["(stepping)"] += perf_counter() - started
@@ -750,6 +758,7 @@ class Master:
                 self._run_jacobi(start_time, step_size, k0, k1, observe)
             else:
                 self._run_gauss_seidel(start_time, step_size, k0, k1, observe)
+            self.steps_done = k1
             if progress is not None:
                 progress(k1, n_steps)
         return n_steps
@@ -806,6 +815,7 @@ class Master:
                 failures = self._run_parallel(t0, h, k0, k1, observe)
                 if failures:
                     break
+                self.steps_done = k1
                 if progress is not None:
                     progress(k1, n_steps)
         finally:
@@ -857,10 +867,11 @@ class Master:
     def _failure(self, kind: str, component: str, function: str, what, t: float,
                  h: float) -> tuple:
         """A failure sortable in the sequential step's order: phase (set, step, get),
-        then component order; a get fails at ``t + h``."""
+        then component order; a get's status is at ``t + h``."""
         phase = _PHASES[function]
+        late = phase == 2 and kind == "status"  # as _run_jacobi: a raise is reported at t
         return (phase, self._order[component], kind,
-                (component, function, what, t + h if phase == 2 else t))
+                (component, function, what, t + h if late else t))
 
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
                       observe: list) -> list[tuple]:
@@ -960,7 +971,8 @@ class Master:
     # -- teardown -----------------------------------------------------------------------
 
     def close(self) -> list[str]:
-        """Terminate and free every slave, whatever state it is in; never raises.
+        """Terminate and free every slave, whatever state it is in; raises nothing but a
+        KeyboardInterrupt met on the way, again after every slave is done.
 
         ``fmi2Terminate`` only for slaves that left initialization mode and did not
         fail (the FMI 2.0 co-simulation state machine allows it nowhere else), then
@@ -976,29 +988,41 @@ class Master:
             Problems met on the way (a terminate that failed or raised), for the report.
         """
         problems = []
+        interrupt = None  # a KeyboardInterrupt: every slave is freed first, then it goes on
         fatal = {_fmu_identity(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
         for name, slave in self.slaves.items():
-            state = self._state.get(name, "instantiated")
-            if _fmu_identity(slave) in fatal:
-                abandon = getattr(slave, "abandon", None)
-                if abandon is not None:
-                    abandon()
-                self._state[name] = "abandoned"
-                continue
-            if state == "initialized":
-                try:
-                    status = slave.terminate()
-                    if status is not None and status > 1:
-                        problems.append(f"component {name!r}: fmi2Terminate returned "
-                                        f"{status_name(status)}")
-                except Exception as exc:  # teardown goes on whatever a slave does
-                    problems.append(f"component {name!r}: fmi2Terminate raised {exc!r}")
             try:
-                slave.free()
+                self._close_one(name, slave, fatal, problems)
             except Exception as exc:  # teardown goes on whatever a slave does
-                problems.append(f"component {name!r}: fmi2FreeInstance raised {exc!r}")
-            self._state[name] = "freed"
+                problems.append(f"component {name!r}: teardown raised {exc!r}")
+            except BaseException as exc:  # noqa: BLE001 - re-raised after the others
+                interrupt = interrupt or exc
+        if interrupt is not None:
+            raise interrupt
         return problems
+
+    def _close_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
+        """Terminate (when allowed) and free, or abandon, one slave (:meth:`close`)."""
+        state = self._state.get(name, "instantiated")
+        if _fmu_identity(slave) in fatal:
+            abandon = getattr(slave, "abandon", None)
+            if abandon is not None:
+                abandon()
+            self._state[name] = "abandoned"
+            return
+        if state == "initialized":
+            try:
+                status = slave.terminate()
+                if status is not None and status > 1:
+                    problems.append(f"component {name!r}: fmi2Terminate returned "
+                                    f"{status_name(status)}")
+            except Exception as exc:  # teardown goes on whatever a slave does
+                problems.append(f"component {name!r}: fmi2Terminate raised {exc!r}")
+        try:
+            slave.free()
+        except Exception as exc:  # teardown goes on whatever a slave does
+            problems.append(f"component {name!r}: fmi2FreeInstance raised {exc!r}")
+        self._state[name] = "freed"
 
 
 def _fmu_identity(slave) -> object:

@@ -55,6 +55,7 @@ import subprocess
 import sys
 import tempfile
 import time as _time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from multiprocessing.connection import Connection
 from multiprocessing.reduction import recv_handle, send_handle
@@ -212,6 +213,7 @@ class _Worker:
         self.pending = 0
         self.hot = False
         self.outstanding = False
+        self.last_command = 0
         self.broken = False
         self.last_t = 0.0
         self.dead: str | None = None
@@ -223,7 +225,7 @@ class _Worker:
             env = dict(os.environ)
             env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
             code = ("from orchestrator.parallel import worker_main; "
-                    f"worker_main({theirs.fileno()}, {control})")
+                    f"worker_main({theirs.fileno()}, {control}, {os.getpid()})")
             self.process = subprocess.Popen(
                 [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control),
                 stdin=subprocess.DEVNULL, env=env)
@@ -246,29 +248,33 @@ class _Worker:
         """Send a request whose reply is read later (by :meth:`collect`)."""
         if self.dead is not None or self.broken:
             raise self._died()
+        self.broken = True  # until the message and its bookkeeping are complete
         try:
             self.conn.send(message)
         except OSError:
+            self.broken = False
             raise self._died() from None
-        except BaseException:
-            self.broken = True
-            raise
         self.pending += 1
+        self.broken = False
 
     def _recv(self, timeout: float | None = None):
         if self.dead is not None or self.broken:
             raise self._died()
-        try:
-            if timeout is not None and not self.conn.poll(timeout):
-                self.broken = True
-                raise self._died(f": no answer within {timeout:g} s")
-            message = self.conn.recv()
+        try:  # an interrupt while polling consumes nothing: the stream stays usable
+            ready = self.conn.poll(timeout)
         except (EOFError, OSError):
             raise self._died() from None
-        except BaseException:
+        if not ready:
             self.broken = True
-            raise
+            raise self._died(f": no answer within {timeout:g} s")
+        self.broken = True  # until the message and its bookkeeping are complete
+        try:
+            message = self.conn.recv()
+        except (EOFError, OSError):
+            self.broken = False
+            raise self._died() from None
         self.pending -= 1
+        self.broken = False
         return message
 
     @staticmethod
@@ -301,7 +307,7 @@ class _Worker:
         (a death as a SimulationError saying ``during`` what)."""
         try:
             if self.hot:
-                self.leave()
+                self.leave(_TEARDOWN_TIMEOUT)
             self.collect(timeout)
             self.send(*message)
             return self._value(self._recv(timeout))
@@ -324,6 +330,10 @@ class _Worker:
         return f"exited with status {code}"
 
     def _died(self, during: str = "", time: float | None = None) -> SimulationError:
+        if self.dead is None and self.broken and self.process.poll() is None:
+            # The stream was cut by an interrupt: the worker is alive but unusable.
+            self.process.kill()
+            self.dead = "was killed: its connection was cut in the middle of a request"
         if self.dead is None:
             self.dead = self.what_ended()
         names = ", ".join(repr(c) for c in self.components) or "none"
@@ -339,6 +349,7 @@ class _Worker:
         """Start a step (or leave the stepping loop) in the worker."""
         if command == STEP:
             self.last_t = t
+        self.last_command = command
         self.floats[_T] = t
         self.floats[_H] = h
         self.ints[_CMD] = command
@@ -381,8 +392,12 @@ class _Worker:
         """Hand the worker its step plan and start its stepping loop (``timing``: with a
         timer around each call; :meth:`spent` reads them after :meth:`leave`)."""
         self.collect()
-        self.send("hot", plan, self.seq, timing)
-        self.hot = True  # from here on the worker is (or will be) in its loop
+        self.hot = True  # from the send on the worker is (or will be) in its loop
+        try:
+            self.send("hot", plan, self.seq, timing)
+        except SimulationError:
+            self.hot = False
+            raise
         self.collect()
 
     def spent(self) -> list[float]:
@@ -397,6 +412,9 @@ class _Worker:
             return
         if self.outstanding:
             self.wait(timeout)
+            if self.last_command == _LEAVE:  # an earlier leave was cut after its post
+                self.hot = False
+                return
         self.post(_LEAVE)
         self.wait(timeout)
         self.hot = False
@@ -522,13 +540,13 @@ class WorkerPool:
                 worker.close()
             except BaseException as exc:  # noqa: BLE001 - close the others, then raise
                 first = first or exc
-        if first is not None:
-            raise first
         if self._shared is not None:
             try:
                 self._shared.close()
             except BufferError:  # arrays still look at it; the mapping goes with them
                 pass
+        if first is not None:
+            raise first
 
 
 #: Pools not closed yet: closed at exit (their workers killed when they do not answer).
@@ -641,7 +659,7 @@ class ProxySlave:
 
 # -- the worker process ----------------------------------------------------------------
 
-def worker_main(conn_fd: int, control_fd: int) -> None:
+def worker_main(conn_fd: int, control_fd: int, master: int) -> None:
     """Body of a worker process: serve requests until ``exit`` or the master is gone."""
     from orchestrator import build  # noqa: F401  (fmpy, numpy: while the master loads)
     from orchestrator.process import exit_process
@@ -650,19 +668,23 @@ def worker_main(conn_fd: int, control_fd: int) -> None:
     # group reaches it too, and it ends the run and the workers in order.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    parent = os.getppid()
     _die_with_parent()
-    if os.getppid() != parent or parent == 1:  # the master died before that
+    if os.getppid() != master:  # the master died before that
         os._exit(1)
     conn = Connection(conn_fd)
     control = mmap.mmap(control_fd, _CONTROL_BYTES)
     os.close(control_fd)
-    state = _WorkerState(conn, memoryview(control).cast("q"), memoryview(control).cast("d"))
+    state = _WorkerState(conn, memoryview(control).cast("q"), memoryview(control).cast("d"),
+                         master)
+    status = 0
     try:
         state.serve()
+    except BaseException:  # noqa: BLE001 - reported, then the FMUs are freed
+        traceback.print_exc()
+        status = 1
     finally:
         state.free_all()
-        exit_process(0)
+        exit_process(status)
 
 
 def _die_with_parent() -> None:
@@ -685,7 +707,7 @@ class _WorkerState:
     ``fatal`` holds the GUIDs of FMUs one of whose instances returned ``fmi2Fatal``:
     their instances are abandoned, never freed (see :meth:`Master.close`)."""
 
-    def __init__(self, conn: Connection, ints: memoryview, floats: memoryview):
+    def __init__(self, conn: Connection, ints: memoryview, floats: memoryview, master: int):
         self.conn = conn
         self.ints = ints
         self.floats = floats
@@ -696,7 +718,7 @@ class _WorkerState:
         self.owners: list[str] = []
         self.fatal: set = set()
         self.raised: tuple[str, str] = ("", "")
-        self.parent = os.getppid()
+        self.parent = master
 
     def _status(self, name: str, status):
         """``status`` of a call of ``name``'s instance, remembering an fmi2Fatal."""

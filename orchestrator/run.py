@@ -160,7 +160,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
             master.simulate(t0, h, n_steps, observers, progress=progress)
         finally:
             if timing is not None:
-                timing.update(seconds=dict(master.timing), steps=n_steps, process={
+                timing.update(seconds=dict(master.timing), steps=master.steps_done, process={
                     name: getattr(getattr(s, "worker", None), "index", 0)
                     for name, s in slaves.items()})
     except SimulationError as exc:
@@ -234,8 +234,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     timing : dict, optional
         Filled (also when the run fails) with ``seconds``: the stepping loop's seconds
         inside each component's FMI calls, ``"(orchestrator)"`` (its gathers, rows and
-        observers) and ``"(stepping)"`` (the whole loop); ``steps``; ``process``: where
-        each component ran. A timer around every call costs some 0.2 us each.
+        observers) and ``"(stepping)"`` (the whole loop); ``steps``: the steps done;
+        ``process``: where each component ran. A timer around every call costs some 0.2 us each.
         :func:`orchestrator.parallel.format_timing` prints it.
 
     Returns

@@ -376,3 +376,12 @@ def test_failures_in_one_step_in_two_processes_report_the_sequential_first(tmp_p
     assert str(parallel_run.value) == str(sequential.value)
     assert str(sequential.value).startswith("component 'f1': fmi2DoStep returned fmi2Fatal")
     assert_all_ended(workers)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_timing_of_a_failed_run_counts_the_steps_done(tmp_path, test_fmus, workers, jobs):
+    ssp = fail_package(tmp_path, test_fmus, mode=0)
+    timing = {}
+    with pytest.raises(SimulationError):
+        run(ssp, step_size=0.1, jobs=jobs, placement={"f": jobs - 1}, timing=timing)
+    assert timing["steps"] == 5  # the steps from 0 to 0.5 s; the one at 0.5 s failed
