@@ -208,6 +208,13 @@ def request_stop(reason: str) -> None:
     _STOP_REQUEST.append(reason)
 
 
+def _stop_if_requested(t: float) -> None:
+    """Raise :class:`Interrupted` at ``t`` (s) when :func:`request_stop` was called."""
+    if _STOP_REQUEST:
+        raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; the rows up "
+                          "to that time are kept", _STOP_REQUEST[0])
+
+
 def clear_stop_request() -> None:
     """Forget a stop request (before a new run)."""
     _STOP_REQUEST.clear()
@@ -749,10 +756,7 @@ class Master:
             self._simulate_parallel(start_time, step_size, n_steps, chunk, observe, progress)
             return n_steps
         for k0 in range(0, n_steps, chunk):
-            if _STOP_REQUEST:
-                t = start_time + k0 * step_size
-                raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; the "
-                                  f"rows up to that time are kept", _STOP_REQUEST[0])
+            _stop_if_requested(start_time + k0 * step_size)
             k1 = min(n_steps, k0 + chunk)
             if self.algorithm == "jacobi":
                 self._run_jacobi(start_time, step_size, k0, k1, observe)
@@ -807,10 +811,7 @@ class Master:
                 entered.append(worker)
                 worker.enter(plan, timing=self.timing is not None)
             for k0 in range(0, n_steps, chunk):
-                if _STOP_REQUEST:
-                    t = t0 + k0 * h
-                    raise Interrupted(f"run stopped ({_STOP_REQUEST[0]}) at t = {t:.9g} s; "
-                                      f"the rows up to that time are kept", _STOP_REQUEST[0])
+                _stop_if_requested(t0 + k0 * h)
                 k1 = min(n_steps, k0 + chunk)
                 failures = self._run_parallel(t0, h, k0, k1, observe)
                 if failures:

@@ -193,7 +193,7 @@ _FMI_NAMES = {"setup_experiment": "fmi2SetupExperiment",
               "enter_initialization_mode": "fmi2EnterInitializationMode",
               "exit_initialization_mode": "fmi2ExitInitializationMode",
               "terminate": "fmi2Terminate", "set_values": "fmi2Set* (parameters)",
-              "get_values": "fmi2Get*", "create": "fmi2Instantiate", "free": "fmi2FreeInstance"}
+              "get_values": "fmi2Get*"}
 
 
 class _Worker:
