@@ -264,6 +264,12 @@ _FAST_NAMES = {
 _LIVE: set[int] = set()
 
 
+def fmu_identity(slave) -> object:
+    """What makes two instances the same FMU: its GUID, else the slave object itself."""
+    model = getattr(slave, "model", None)
+    return getattr(model, "guid", None) or id(slave)
+
+
 def live_instance_count() -> int:
     """Number of FMU instances created by this module and not freed yet."""
     return len(_LIVE)
@@ -537,7 +543,6 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
             if processes[name]:
                 slaves[name] = pool.proxy(processes[name], name, model, where,
                                           logging_on=logging_on, release_gil=release_gil)
-                _LIVE.add(id(slaves[name]))
             else:
                 slaves[name] = FmuSlave.create(name, model, where, logging_on=logging_on,
                                                release_gil=release_gil)

@@ -61,7 +61,13 @@ from typing import Protocol
 
 import numpy as np
 
-from orchestrator.build import BUFFER_DTYPES, FMI2_FATAL, ModelInfo, status_name
+from orchestrator.build import (
+    BUFFER_DTYPES,
+    FMI2_FATAL,
+    ModelInfo,
+    fmu_identity,
+    status_name,
+)
 from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
@@ -990,7 +996,7 @@ class Master:
         """
         problems = []
         interrupt = None  # a KeyboardInterrupt: every slave is freed first, then it goes on
-        fatal = {_fmu_identity(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
+        fatal = {fmu_identity(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
         for name, slave in self.slaves.items():
             try:
                 self._close_one(name, slave, fatal, problems)
@@ -1005,7 +1011,7 @@ class Master:
     def _close_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
         """Terminate (when allowed) and free, or abandon, one slave (:meth:`close`)."""
         state = self._state.get(name, "instantiated")
-        if _fmu_identity(slave) in fatal:
+        if fmu_identity(slave) in fatal:
             abandon = getattr(slave, "abandon", None)
             if abandon is not None:
                 abandon()
@@ -1024,12 +1030,6 @@ class Master:
         except Exception as exc:  # teardown goes on whatever a slave does
             problems.append(f"component {name!r}: fmi2FreeInstance raised {exc!r}")
         self._state[name] = "freed"
-
-
-def _fmu_identity(slave) -> object:
-    """What makes two instances the same FMU: its GUID, else the slave object itself."""
-    model = getattr(slave, "model", None)
-    return getattr(model, "guid", None) or id(slave)
 
 
 def _fill_real(row: np.ndarray, tail: np.ndarray, values: np.ndarray, indices: np.ndarray,

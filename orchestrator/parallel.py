@@ -63,6 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.build import _LIVE, BUFFER_DTYPES, FMI2_FATAL, FmuSlave, fmu_identity
 from orchestrator.errors import SimulationError, SspError
 
 __all__ = ["WorkerPool", "ProxySlave", "RemoteCall", "WorkerError", "PlacementError", "place",
@@ -73,7 +74,7 @@ _SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
 _T, _H = 6, 7
 _CONTROL_BYTES = 64
 STEP, _LEAVE = 1, 2
-#: Status slot value of a step whose call raised (the text follows on the socket).
+#: Status slot value of a step whose call raised (:meth:`_Worker.raised` gives it).
 RAISED = -1
 #: Spins before a waiting process starts yielding the CPU, and between liveness checks.
 _SPINS_BEFORE_YIELD = 2000
@@ -192,8 +193,7 @@ def _shared_fd(size: int, name: str) -> int:
 _FMI_NAMES = {"setup_experiment": "fmi2SetupExperiment",
               "enter_initialization_mode": "fmi2EnterInitializationMode",
               "exit_initialization_mode": "fmi2ExitInitializationMode",
-              "terminate": "fmi2Terminate", "set_values": "fmi2Set* (parameters)",
-              "get_values": "fmi2Get*"}
+              "terminate": "fmi2Terminate", "set_values": "fmi2Set* (parameters)"}
 
 
 class _Worker:
@@ -201,7 +201,7 @@ class _Worker:
 
     Requests and their replies go in order over the socket; ``pending`` counts replies
     not read yet. A request or reply cut in the middle (an exception while sending or
-    receiving) leaves the stream unusable: the worker is then only killed at close. The
+    receiving) leaves the stream unusable: the worker is then killed at once. The
     stepping loop: :meth:`post` a step, :meth:`wait` for it; :meth:`leave` first waits
     for a step still outstanding, so that the worker never misses a command.
     """
@@ -448,8 +448,9 @@ class _Worker:
 class WorkerPool:
     """The worker processes of one run and the shared memory of its buffers.
 
-    Created by :func:`orchestrator.build.instantiate` for ``jobs > 1``; closed when its
-    last :class:`ProxySlave` is freed (and at exit, whatever happens).
+    Created by :func:`orchestrator.run.run` (before the package loads) or by
+    :func:`orchestrator.build.instantiate` for ``jobs > 1``; closed when its last
+    :class:`ProxySlave` is freed (and at exit, whatever happens).
     """
 
     def __init__(self, n_workers: int):
@@ -483,6 +484,7 @@ class WorkerPool:
         worker.send("create", name, model, str(unzip_dir), logging_on, release_gil)
         slave = ProxySlave(name, model, self, worker)
         self._live.add(id(slave))
+        _LIVE.add(id(slave))  # counted like a local instance until freed
         return slave
 
     def collect(self) -> None:
@@ -615,9 +617,6 @@ class ProxySlave:
     def set_values(self, kind: str, vrs: Sequence[int], values: Sequence) -> int:
         return self._method("set_values", kind, list(vrs), list(values))
 
-    def get_values(self, kind: str, vrs: Sequence[int]) -> tuple[int, list]:
-        return self._method("get_values", kind, list(vrs))
-
     def _bind(self, op: str, kind: str, vrs: Sequence[int], buffer: np.ndarray) -> RemoteCall:
         offset = self.pool.offset_of(buffer)
         handle = self.worker.request("bind", self.name, op, kind, [int(v) for v in vrs],
@@ -644,7 +643,6 @@ class ProxySlave:
         except SimulationError:
             pass  # the worker is gone, and its instances with it
         finally:
-            from orchestrator.build import _LIVE
             _LIVE.discard(id(self))
             self.pool.released(self)
 
@@ -661,7 +659,6 @@ class ProxySlave:
 
 def worker_main(conn_fd: int, control_fd: int, master: int) -> None:
     """Body of a worker process: serve requests until ``exit`` or the master is gone."""
-    from orchestrator import build  # noqa: F401  (fmpy, numpy: while the master loads)
     from orchestrator.process import exit_process
 
     # The master decides when to stop: a Ctrl-C or a SIGTERM sent to the whole process
@@ -722,12 +719,18 @@ class _WorkerState:
 
     def _status(self, name: str, status):
         """``status`` of a call of ``name``'s instance, remembering an fmi2Fatal."""
-        if status == 4:
-            self.fatal.add(self.slaves[name].model.guid or name)
+        if status == FMI2_FATAL:
+            self.fatal.add(fmu_identity(self.slaves[name]))
         return status
 
+    def _release(self, slave) -> None:
+        """Free ``slave``, or abandon it when its FMU returned fmi2Fatal (Master.close)."""
+        if fmu_identity(slave) in self.fatal:
+            slave.abandon()
+        else:
+            slave.free()
+
     def serve(self) -> None:
-        from orchestrator.build import FmuSlave
 
         while True:
             try:
@@ -761,7 +764,6 @@ class _WorkerState:
                     reply = ("ok", result)
                 elif op == "bind":
                     name, kind_op, kind, vrs, offset, n = args
-                    from orchestrator.build import BUFFER_DTYPES
                     buffer = np.frombuffer(self.shared, dtype=BUFFER_DTYPES[kind], count=n,
                                            offset=offset)
                     self.calls.append(getattr(self.slaves[name], kind_op)(kind, vrs, buffer))
@@ -785,9 +787,7 @@ class _WorkerState:
                 elif op in ("free", "abandon"):
                     slave = self.slaves.pop(args[0], None)  # None: its creation failed
                     if slave is not None:
-                        if (slave.model.guid or args[0]) in self.fatal:
-                            op = "abandon"
-                        getattr(slave, op)()
+                        slave.abandon() if op == "abandon" else self._release(slave)
                     reply = ("ok", None)
                 elif op == "hot":
                     self.conn.send(("ok", None))
@@ -795,7 +795,7 @@ class _WorkerState:
                         return  # the master is gone
                     continue
                 else:
-                    reply = ("error", f"unknown request {op!r}")
+                    reply = ("error", ("ValueError", f"unknown request {op!r}"))
             except SimulationError as exc:
                 reply = ("simulation", (exc.message, exc.component, exc.log))
             except Exception as exc:  # reported to the master, which names the component
@@ -857,7 +857,7 @@ class _WorkerState:
                             status = 0
             except Exception as exc:  # a call raised: the master asks for it after
                 status, self.raised = RAISED, (type(exc).__name__, str(exc))
-            if status == 4:
+            if status == FMI2_FATAL:
                 self._status(self.owners[handles[index]], status)
             ints[_INDEX] = index
             ints[_STATUS] = status if status > 1 or status == RAISED else 0
@@ -877,12 +877,9 @@ class _WorkerState:
     def free_all(self) -> None:
         """Free what the master did not (it died, or stopped asking): abandon the
         instances of FMUs that returned fmi2Fatal."""
-        for name, slave in self.slaves.items():
+        for slave in self.slaves.values():
             try:
-                if (slave.model.guid or name) in self.fatal:
-                    slave.abandon()
-                else:
-                    slave.free()
+                self._release(slave)
             except Exception:  # noqa: BLE001 - the process ends in any case
                 pass
         self.slaves.clear()

@@ -385,3 +385,15 @@ def test_timing_of_a_failed_run_counts_the_steps_done(tmp_path, test_fmus, worke
     with pytest.raises(SimulationError):
         run(ssp, step_size=0.1, jobs=jobs, placement={"f": jobs - 1}, timing=timing)
     assert timing["steps"] == 5  # the steps from 0 to 0.5 s; the one at 0.5 s failed
+
+
+def test_a_request_the_worker_does_not_know_is_an_error_naming_it(workers):
+    pool = parallel.WorkerPool(1)
+    try:
+        with pytest.raises(parallel.WorkerError, match="unknown request 'bogus'") as err:
+            pool.workers[0].request("bogus")
+        assert err.value.type_name == "ValueError"
+        assert pool.workers[0].request("messages", "nobody") == []  # still in step
+    finally:
+        pool.close()
+    assert_all_ended(workers)
