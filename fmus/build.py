@@ -17,9 +17,15 @@ For each script the build
 2. runs ``python -m pythonfmu build --handle-state`` on it in a fresh interpreter, with the
    FMU's ``README.md`` as ``documentation/``; the slave's :meth:`fmus.common.CoopSlave.to_xml`
    already writes units, descriptions and the complete ModelStructure;
-3. normalizes the archive: drops ``__pycache__``/``*.pyc``, removes the
+3. normalizes the archive: drops pythonfmu's ``__pycache__``/``*.pyc``, removes the
    ``generationDateAndTime`` attribute, derives the GUID from a SHA-256 of the content,
-   writes the entries sorted, with a fixed timestamp (1980-01-01) and fixed permissions.
+   writes the entries sorted, with a fixed timestamp (1980-01-01) and fixed permissions;
+4. adds the bytecode of every Python file of ``resources/`` for the building interpreter
+   (``__pycache__/<name>.cpython-311.pyc`` for Python 3.11), hash-checked (PEP 552): an
+   importer extracts an FMU into a fresh folder, where Python would otherwise compile
+   every module again at each instantiation in a new process (about 50 ms for the seven
+   FMUs of a run). Python uses such a file only while the hash of the ``.py`` beside it
+   matches; another Python version ignores it.
 
 Building twice from the same sources therefore gives byte-identical FMUs.
 """
@@ -116,6 +122,41 @@ def _normalized_xml(data: bytes) -> bytes:
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
+#: Compiles the files named on stdin (one relative path per line) under the folder argv[1]
+#: into hash-checked bytecode beside them; ``dfile`` keeps build paths out of the code.
+_COMPILE = """
+import py_compile, sys
+for name in sys.stdin.read().split():
+    py_compile.compile(sys.argv[1] + '/' + name, dfile=name, doraise=True,
+                       invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+"""
+
+
+def _bytecode(sources: dict[str, bytes]) -> dict[str, bytes]:
+    """Hash-checked ``.pyc`` entries of the ``.py`` entries ``sources`` (name -> bytes).
+
+    Compiled in a fresh isolated interpreter with ``PYTHONHASHSEED=0``: the order of a
+    set constant in the bytecode follows the string hashes, which differ per process
+    otherwise.
+    """
+    with tempfile.TemporaryDirectory(prefix="coop_fmu_pyc_") as tmp:
+        for name, data in sources.items():
+            (Path(tmp) / name).parent.mkdir(parents=True, exist_ok=True)
+            (Path(tmp) / name).write_bytes(data)
+        env = dict(os.environ, PYTHONHASHSEED="0")
+        proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, tmp], env=env,
+                              input="\n".join(sorted(sources)), capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise BuildError(f"compiling the FMU's Python files failed:\n{proc.stderr}")
+        tag = sys.implementation.cache_tag
+        out = {}
+        for name in sources:
+            folder, _, file = name.rpartition("/")
+            pyc = f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc"
+            out[pyc] = (Path(tmp) / pyc).read_bytes()
+        return out
+
+
 def normalize(fmu: Path, dest: Path) -> str:
     """Rewrite ``fmu`` to ``dest`` reproducibly (see the module docstring); return the GUID."""
     entries: dict[str, bytes] = {}
@@ -126,6 +167,8 @@ def normalize(fmu: Path, dest: Path) -> str:
                 continue
             entries[name.replace("\\", "/")] = zf.read(info)
     entries["modelDescription.xml"] = _normalized_xml(entries["modelDescription.xml"])
+    entries.update(_bytecode({name: data for name, data in entries.items()
+                              if name.startswith("resources/") and name.endswith(".py")}))
     digest = hashlib.sha256()
     for name in sorted(entries):
         digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())

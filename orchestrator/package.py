@@ -289,20 +289,17 @@ def extract_archive(archive: Path, dest: Path, limits: Limits) -> None:
             if stat.S_ISLNK(mode):
                 raise PackageError(f"{where}: entry {info.filename!r} is a symbolic link "
                                    f"(links are not allowed in a package)")
-            target = root.joinpath(*rel.parts)
-            if not target.resolve().is_relative_to(root):
-                raise PackageError(f"{where}: entry {info.filename!r} resolves outside the "
-                                   f"extraction folder")
             key = str(rel).lower()
             if key in seen:
                 raise PackageError(f"{where}: entry {info.filename!r} appears twice")
             seen.add(key)
             _check_entry_size(where, info, limits)
-            plan.append((info, target))
+            plan.append((info, rel))
         total = 0
-        for info, target in plan:
+        folders = _Folders(root, where)
+        for info, rel in plan:
             try:
-                total = _extract_entry(zf, info, target, root, where, limits, total)
+                total = _extract_entry(zf, info, rel, folders, where, limits, total)
             except (zipfile.BadZipFile, zlib.error, EOFError) as exc:
                 raise PackageError(f"{where}: entry {info.filename!r} is corrupt "
                                    f"({exc})") from None
@@ -314,16 +311,38 @@ def extract_archive(archive: Path, dest: Path, limits: Limits) -> None:
                                    f"{exc.strerror or exc}") from None
 
 
-def _extract_entry(zf: zipfile.ZipFile, info: zipfile.ZipInfo, target: Path, root: Path,
-                   where: str, limits: Limits, total: int) -> int:
+class _Folders:
+    """The folders of an extraction, each created and checked once.
+
+    A folder is checked to resolve inside the extraction root (a link that was there
+    before could lead elsewhere), then created, when an entry first needs it; files are
+    created with ``O_EXCL``, which never follows a link at the last component.
+    """
+
+    def __init__(self, root: Path, where: str):
+        self.root = root
+        self.where = where
+        self.checked: set[tuple[str, ...]] = {()}
+
+    def make(self, parts: tuple[str, ...], entry: str) -> Path:
+        """The folder ``root/parts``, created and checked if not done yet."""
+        path = self.root.joinpath(*parts)
+        if parts not in self.checked:
+            if not path.resolve().is_relative_to(self.root):
+                raise PackageError(f"{self.where}: entry {entry!r} resolves outside the "
+                                   f"extraction folder")
+            path.mkdir(parents=True, exist_ok=True)
+            self.checked.add(parts)
+        return path
+
+
+def _extract_entry(zf: zipfile.ZipFile, info: zipfile.ZipInfo, rel: PurePosixPath,
+                   folders: _Folders, where: str, limits: Limits, total: int) -> int:
     """Write one checked entry; return the running total of decompressed bytes."""
     if info.is_dir():
-        target.mkdir(parents=True, exist_ok=True)
+        folders.make(rel.parts, info.filename)
         return total
-    target.parent.mkdir(parents=True, exist_ok=True)
-    if not target.parent.resolve().is_relative_to(root):
-        raise PackageError(f"{where}: entry {info.filename!r} resolves outside the "
-                           f"extraction folder")
+    target = folders.make(rel.parts[:-1], info.filename) / rel.parts[-1]
     return _copy_entry(zf, info, target, where, limits, total)
 
 

@@ -460,8 +460,17 @@ def write_table(path, time, q6, q_nom, qd_nom) -> Path:
     return path
 
 
+#: Parsed tables of this process, by path: ``(mtime_ns, size, data)``. Every FMU module
+#: that takes its start values from the default table reads it while it is imported, so
+#: one host process would otherwise parse the same file once per FMU.
+_TABLES: dict[str, tuple[int, int, np.ndarray]] = {}
+
+
 def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Read a trajectory table (module docstring).
+
+    A file read before with the same modification time and size is not parsed again
+    (the arrays returned are fresh copies either way).
 
     Parameters
     ----------
@@ -482,9 +491,22 @@ def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     """
     path = Path(path)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        info = path.stat()
+        key = str(path.resolve())
+        cached = _TABLES.get(key)
+        if cached is not None and cached[:2] == (info.st_mtime_ns, info.st_size):
+            data = cached[2].copy()
+        else:
+            data = _parse_table(path, path.read_text(encoding="utf-8"))
+            _TABLES[key] = (info.st_mtime_ns, info.st_size, data.copy())
     except OSError as err:
         raise TableError(f"{path}: cannot read the trajectory table ({err.strerror})") from err
+    return data[:, 0], data[:, 1:6], data[:, 6:12], data[:, 12:18]
+
+
+def _parse_table(path: Path, text: str) -> np.ndarray:
+    """The ``(K, 18)`` values of a table's text; the first bad line raises, naming it."""
+    lines = text.splitlines()
     if not lines:
         raise TableError(f"{path}: line 1: empty file, expected the header")
     header = [c.strip() for c in lines[0].split(",")]
@@ -516,8 +538,7 @@ def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
         rows.append(values)
     if len(rows) < 2:
         raise TableError(f"{path}: needs at least two rows of data, got {len(rows)}")
-    data = np.array(rows)
-    return data[:, 0], data[:, 1:6], data[:, 6:12], data[:, 12:18]
+    return np.array(rows)
 
 
 def generate_profiles(config: TrajectoryConfig) -> dict:

@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -154,6 +155,21 @@ def test_load_table_errors_name_file_and_line(tmp_path):
         load_table(bad_header)
     with pytest.raises(TableError, match=r"missing.csv: cannot read"):
         load_table(tmp_path / "missing.csv")
+
+
+def test_load_table_reads_a_changed_file_again_and_returns_copies(tmp_path):
+    row = ",".join(["0"] * 18)
+    path = _table(tmp_path, row + "\n" + ",".join(["0.005"] + ["1"] * 17) + "\n")
+    t, q6, _, _ = load_table(path)
+    q6[:] = 99.0  # the caller's arrays are its own: the next read is unchanged
+    np.testing.assert_array_equal(load_table(path)[1], np.ones((1, 5)) * [[0], [1]])
+    before = path.stat()
+    path.write_text(",".join(TABLE_COLUMNS) + "\n" + row + "\n"
+                    + ",".join(["0.010"] + ["2"] * 17) + "\n")
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns + 1_000_000))
+    t, q6, _, _ = load_table(path)
+    assert t.tolist() == [0.0, 0.01]
+    assert q6[1].tolist() == [2.0] * 5
 
 
 def test_config_from_dict_and_unknown_keys():

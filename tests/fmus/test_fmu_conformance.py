@@ -2,6 +2,7 @@
 
 import importlib.util
 import math
+import sys
 import zipfile
 
 import numpy as np
@@ -195,7 +196,18 @@ def test_build_is_byte_identical(fmu_path, tmp_path):
     with zipfile.ZipFile(again) as zf:
         names = zf.namelist()
         assert names == sorted(names)
-        assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+        # Bytecode: exactly one hash-checked .pyc (PEP 552) per .py of resources/, of this
+        # interpreter, matching its source (pythonfmu's own .pyc files are dropped).
+        sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+        tag = sys.implementation.cache_tag
+        expected = {n.rpartition("/")[0] + "/__pycache__/" + n.rpartition("/")[2][:-3]
+                    + f".{tag}.pyc": n for n in sources}
+        assert sorted(n for n in names if n.endswith(".pyc")) == sorted(expected)
+        for pyc, source in expected.items():
+            data = zf.read(pyc)
+            assert data[:4] == importlib.util.MAGIC_NUMBER
+            assert int.from_bytes(data[4:8], "little") == 0b11  # hash-based, checked
+            assert data[8:16] == importlib.util.source_hash(zf.read(source))
         assert {i.date_time for i in zf.infolist()} == {(1980, 1, 1, 0, 0, 0)}
         assert "resources/robotics/wrench.py" in names
         assert "resources/fmus/common.py" in names

@@ -8,7 +8,7 @@ import sspwriter as w
 
 from orchestrator.errors import PackageError, SystemStructureError
 from orchestrator.loader import load
-from orchestrator.package import Limits, open_package
+from orchestrator.package import Limits, extract_archive, open_package
 
 SSD_TEXT = w.ssd(w.system("root", []))
 
@@ -46,6 +46,29 @@ def test_symlink_entry_is_refused(tmp_path):
     ssp = _zip(tmp_path / "link.ssp", [("SystemStructure.ssd", SSD_TEXT), link])
     with pytest.raises(PackageError, match=r"entry 'resources/link.fmu' is a symbolic link"):
         open_package(ssp)
+
+
+def test_extraction_never_writes_through_a_link_already_in_the_folder(tmp_path):
+    # A folder (or file) of the extraction target that is a link out of it: the entry
+    # below it is refused, the one at it is not followed; nothing lands outside.
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    archive = _zip(tmp_path / "a.zip", [("ok/a.txt", "1"), ("sub/deeper/b.txt", "2")])
+    dest = tmp_path / "dest"
+    dest.mkdir()
+    (dest / "sub").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(PackageError, match=r"a.zip: entry 'sub/deeper/b.txt' resolves "
+                                           r"outside the extraction folder"):
+        extract_archive(archive, dest, Limits())
+    assert not (outside / "deeper").exists()
+    assert (dest / "ok" / "a.txt").read_text() == "1"
+    archive = _zip(tmp_path / "b.zip", [("c.txt", "3")])
+    dest = tmp_path / "dest2"
+    dest.mkdir()
+    (dest / "c.txt").symlink_to(outside / "c.txt")
+    with pytest.raises(PackageError, match=r"b.zip: entry 'c.txt' cannot be written"):
+        extract_archive(archive, dest, Limits())
+    assert not (outside / "c.txt").exists()
 
 
 def test_duplicate_entry_is_refused(tmp_path):
