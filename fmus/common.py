@@ -13,11 +13,12 @@ vector), with a unit and a description. The base class then provides:
   ``fmi2SetReal`` returns the output for the new input;
 * fast ``fmi2GetReal``/``fmi2SetReal`` (:meth:`CoopSlave.get_real`,
   :meth:`CoopSlave.set_real`): a list of value references is compiled once into the
-  attributes and elements it touches, then read with one ``tolist()`` per attribute and
+  attributes and elements it touches, then read by concatenating those attributes and
   written one slice per run of consecutive elements, instead of pythonfmu's per-scalar
   getter and setter calls (the per-scalar getters stay registered and give the same
-  values). Vector attributes must therefore stay 1-D numpy arrays (assign in place or a
-  new array, never a list);
+  values). A vector variable is a plain list of floats, the form the plain-float
+  ``robotics`` kernels take and return (assign in place, ``x[:] = values``, or a new
+  list); a scalar is a float. Their memos key on :func:`exact_key`;
 * input checking: a ``doStep`` with a NaN or infinite input is refused with
   ``fmi2Discard`` and an error message naming the input (one plain-float sum over all
   inputs per step; the culprit is searched only when it is not finite); so is a step whose
@@ -44,6 +45,7 @@ from __future__ import annotations
 
 import copy
 import math
+import struct
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 from xml.etree.ElementTree import Element, SubElement
@@ -64,7 +66,7 @@ from pythonfmu.enums import Fmi2Status
 from robotics.errors import RoboticsError
 
 __all__ = ["CoopSlave", "UNITS", "UnitReal", "InvalidParameterError", "WRENCH_UNITS",
-           "POSE_UNITS"]
+           "POSE_UNITS", "exact_key"]
 
 #: SI base-unit exponents of every unit used on an FMU interface (FMI 2.0 ``BaseUnit``).
 UNITS: dict[str, dict[str, int]] = {
@@ -123,6 +125,19 @@ class UnitReal(Real):
         return node
 
 
+_PACKERS: dict[int, Callable] = {}
+
+
+def exact_key(*values: float) -> bytes:
+    """The IEEE 754 bits of ``values`` (floats), for a memo that must tell every input
+    apart: ``-0.0`` from ``0.0`` (which ``==`` does not) and a NaN from itself (which
+    ``==`` never matches)."""
+    pack = _PACKERS.get(len(values))
+    if pack is None:
+        pack = _PACKERS[len(values)] = struct.Struct(f"<{len(values)}d").pack
+    return pack(*values)
+
+
 def _scalar_names(name: str, size: int | None) -> list[str]:
     return [name] if size is None else [f"{name}[{i + 1}]" for i in range(size)]
 
@@ -146,7 +161,7 @@ def _get_plan(slots: Sequence[_Slot]) -> tuple:
     """Compiled read of a list of scalars: ``(refresh, attrs, picks)``.
 
     ``attrs`` is a list of ``(attribute, is_vector)``; the read concatenates their values
-    (``tolist()`` of a vector) and ``picks`` selects from that list (None: all of it, in
+    (the elements of a vector) and ``picks`` selects from that list (None: all of it, in
     order). ``refresh``: an output is among them.
     """
     attrs: list[tuple[str, bool]] = []
@@ -200,7 +215,7 @@ class CoopSlave(Fmi2Slave):
         self.terminated = False
         self._dirty = True
         self._input_names: list[str] = []
-        self._parameter_names: list[str] = []
+        self._parameter_names: list[str] = []  # the Real ones
         self._output_deps: dict[str, tuple[str, ...]] = {}
         self._state_names: list[str] = ["start_time", "initialized"]
         self._scalars: dict[str, list[str]] = {}
@@ -283,8 +298,7 @@ class CoopSlave(Fmi2Slave):
         if size is None:
             setattr(self, name, float(value))
         else:
-            arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (size,)), dtype=float)
-            setattr(self, name, arr)
+            setattr(self, name, np.broadcast_to(np.asarray(value, dtype=float), (size,)).tolist())
         self._state_names.append(name)
 
     def add_parameter(self, name: str, value, unit: str | None, description: str,
@@ -349,7 +363,6 @@ class CoopSlave(Fmi2Slave):
                        getter=get, setter=set_)
             )
         self._scalars[name] = names
-        self._parameter_names.append(name)
 
     def add_integer_parameter(self, name: str, value: int, description: str) -> None:
         """Declare a fixed scalar Integer parameter ``name`` with default ``value``."""
@@ -424,12 +437,10 @@ class CoopSlave(Fmi2Slave):
         """
         for name in self._parameter_names:
             value = getattr(self, name)
-            if isinstance(value, (str, list)):
-                continue
-            arr = np.atleast_1d(value)
-            for k, v in enumerate(arr):
+            values = value if isinstance(value, list) else [value]
+            for k, v in enumerate(values):
                 if not math.isfinite(v):
-                    label = name if np.ndim(value) == 0 else f"{name}[{k + 1}]"
+                    label = name if not isinstance(value, list) else f"{name}[{k + 1}]"
                     raise InvalidParameterError(f"{self.modelName}: parameter {label} = {v} "
                                                 "is not finite")
 
@@ -449,8 +460,8 @@ class CoopSlave(Fmi2Slave):
 
         The same values as pythonfmu's per-scalar getters, read in one go: the first
         call with a given list of value references compiles it into a plan (which
-        attributes, which elements); later calls concatenate ``tolist()`` of those
-        attributes and pick from it. Value references of variables not declared with
+        attributes, which elements); later calls concatenate those attributes and pick
+        from it. Value references of variables not declared with
         the ``add_*`` helpers go through pythonfmu's per-scalar path (which raises
         ``TypeError`` for a non-Real variable).
         """
@@ -466,7 +477,7 @@ class CoopSlave(Fmi2Slave):
         values: list = []
         for name, vector in attrs:
             if vector:
-                values += getattr(self, name).tolist()
+                values += getattr(self, name)
             else:
                 values.append(float(getattr(self, name)))
         return values if picks is None else [values[i] for i in picks]
@@ -616,16 +627,14 @@ class CoopSlave(Fmi2Slave):
         total = 0.0
         for name in self._input_names:
             value = getattr(self, name)
-            total += sum(value.tolist()) if isinstance(value, np.ndarray) else value
+            total += sum(value) if isinstance(value, list) else value
         if math.isfinite(total):
             return None
         for name in self._input_names:
             value = getattr(self, name)
-            arr = np.atleast_1d(value)
-            bad = np.flatnonzero(~np.isfinite(arr))
-            if bad.size:
-                label = name if np.ndim(value) == 0 else f"{name}[{bad[0] + 1}]"
-                return f"{label} = {arr[bad[0]]}"
+            for k, v in enumerate(value if isinstance(value, list) else [value]):
+                if not math.isfinite(v):
+                    return f"{name if not isinstance(value, list) else f'{name}[{k + 1}]'} = {v}"
         return None
 
     def step_end_time(self, current_time: float, step_size: float) -> float:

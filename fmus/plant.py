@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from fmus.common import CoopSlave, InvalidParameterError
+from fmus.common import CoopSlave, InvalidParameterError, exact_key
 from robotics.errors import RoboticsError
 from robotics.frames import quat_from_rows
 from robotics.plant import check_time_constants, first_order_factors
@@ -31,9 +29,9 @@ class JointPlant(CoopSlave):
     def declare_state(self) -> None:
         """Joint state (part of the FMU state) and the memo of the step factors."""
         n = len(self.joint_names)
-        self.x = np.zeros(n)
-        self.xd = np.zeros(n)
-        self.at_stop = np.zeros(n, dtype=bool)
+        self.x = [0.0] * n
+        self.xd = [0.0] * n
+        self.at_stop = [False] * n
         self.add_state("x", "xd", "at_stop")
         self._factor_key = None
         self._factor_value = ([], [])
@@ -47,9 +45,9 @@ class JointPlant(CoopSlave):
 
     def initialize(self) -> None:
         """Start at rest at q0."""
-        self.x = self.q0.copy()
-        self.xd = np.zeros(len(self.x))
-        self.at_stop = np.zeros(len(self.x), dtype=bool)
+        self.x = list(self.q0)
+        self.xd = [0.0] * len(self.x)
+        self.at_stop = [False] * len(self.x)
 
     def publish(self, rows) -> None:
         """Outputs ``q``, ``qd`` from the state and ``p``, ``quat`` from the TCP pose rows
@@ -61,11 +59,11 @@ class JointPlant(CoopSlave):
         self.quat[:] = quat_from_rows((r11, r12, r13, r21, r22, r23, r31, r32, r33))
 
     def step_factors(self, step_size: float) -> tuple[list[float], list[float]]:
-        """``T`` as floats and :func:`robotics.plant.first_order_factors` ``(T, h)``,
-        memoized on the step size and the bytes of ``T``."""
-        key = (step_size, self.T.tobytes())
+        """A copy of ``T`` and :func:`robotics.plant.first_order_factors` ``(T, h)``,
+        memoized on the step size and ``T``."""
+        key = exact_key(step_size, *self.T)
         if key != self._factor_key:
-            T = self.T.tolist()
+            T = list(self.T)
             self._factor_value = (T, first_order_factors(T, step_size))
             self._factor_key = key
         return self._factor_value
@@ -79,5 +77,5 @@ class JointPlant(CoopSlave):
                           f"{math.degrees(q_ref[i]):.4f} deg) at t = {t_end:.6g} s")
 
     def store(self, x, xd, hit) -> None:
-        """The joint state at the end of a step."""
-        self.x, self.xd, self.at_stop = np.array(x), np.array(xd), np.array(hit)
+        """The joint state at the end of a step (lists the step made: kept as they are)."""
+        self.x, self.xd, self.at_stop = x, xd, hit

@@ -119,10 +119,13 @@ _UPPER = tuple(float(v) for v in JOINT_LIMITS[1])
 
 def _as_joints(q) -> list[float]:
     """Validate a joint vector (five finite values) and return it as plain floats."""
-    q = np.asarray(q, dtype=float)
-    if q.shape != (N_JOINTS,):
-        raise RoboticsError(f"{ROBOT}: joint vector q must have shape (5,), got {q.shape}")
-    qf = q.tolist()
+    if type(q) is list and len(q) == N_JOINTS:  # the plain-float hot path
+        qf = list(map(float, q))
+    else:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (N_JOINTS,):
+            raise RoboticsError(f"{ROBOT}: joint vector q must have shape (5,), got {q.shape}")
+        qf = q.tolist()
     if not all(math.isfinite(v) for v in qf):
         raise RoboticsError(f"{ROBOT}: joint vector q must be finite, got {qf}")
     return qf

@@ -211,7 +211,7 @@ def test_set_real_runs_and_refusals():
     names = ["q_ref[6]", "q_ref[1]", "q_ref[2]", "qd_ref[1]", "T[3]"]
     T3 = float(s.T[2])
     s.set_real([vr[n] for n in names], [6.0, 1.0, 2.0, -1.0, 0.5])
-    assert s.q_ref.tolist() == [1.0, 2.0, 0.0, 0.0, 0.0, 6.0]
+    assert s.q_ref == [1.0, 2.0, 0.0, 0.0, 0.0, 6.0]
     # T is a fixed parameter: after initialization its write is dropped with a warning.
     assert s.qd_ref[0] == -1.0 and s.T[2] == T3
     assert any("parameter T[3] is fixed" in m.msg for m in s.log_queue)

@@ -228,17 +228,17 @@ def test_plants_follow_a_change_of_step_size_and_of_time_constants():
     from fmus.irb2000.coop_irb2000 import IRB2000
 
     s, vr = _plant(IRB2000, [0.05] * 6)
-    q0 = s.x.copy()
+    q0 = np.array(s.x)
     q_ref = q0 + 0.1
     s.set_real([vr[f"q_ref[{k + 1}]"] for k in range(6)], q_ref.tolist())
     s.set_real([vr[f"qd_ref[{k + 1}]"] for k in range(6)], [0.0] * 6)
     assert s.do_step(0.0, 1e-3)
     np.testing.assert_allclose(s.x, q_ref - 0.1 * math.exp(-1e-3 / 0.05), rtol=0, atol=1e-15)
-    x1 = s.x.copy()
+    x1 = np.array(s.x)
     assert s.do_step(1e-3, 2e-3)  # a new step size: new factors
     np.testing.assert_allclose(s.x, q_ref - (q_ref - x1) * math.exp(-2e-3 / 0.05), atol=1e-15)
-    x2 = s.x.copy()
-    s.T[:] = 0.02  # new time constants (as a restored FMU state may bring): new factors
+    x2 = np.array(s.x)
+    s.T[:] = [0.02] * 6  # new time constants (as a restored FMU state may bring): new factors
     assert s.do_step(3e-3, 2e-3)
     np.testing.assert_allclose(s.x, q_ref - (q_ref - x2) * math.exp(-2e-3 / 0.02), atol=1e-15)
 
@@ -278,7 +278,7 @@ def test_controller_with_held_and_moving_q_nom_equals_the_chain_called_afresh():
         rate = [r / d for r, d in zip(forcectl.law_input_floats(
             s._gains, _vec(s, vr, "F_est"), [0.0] * 6), s._gains.d.tolist(), strict=True)]
         expected = forcectl.joint_references_floats(
-            s.q_nom.tolist(), s.qd_nom.tolist(), s.q.tolist(), x_mod,
+            s.q_nom, s.qd_nom, s.q, x_mod,
             [s.rate_gain * r for r in rate])
         assert any(x_mod)
         assert (_vec(s, vr, "q_ref"), _vec(s, vr, "qd_ref")) == expected

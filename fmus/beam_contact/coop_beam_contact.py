@@ -10,7 +10,7 @@ import math
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError
+from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError, exact_key
 from robotics import irb6, irb2000, wrench
 from robotics.cell import BEAM_LENGTH, GRASP_ROTATION, IRB2000_BASE_POSITION, IRB2000_BASE_YAW
 from robotics.errors import RoboticsError
@@ -98,9 +98,9 @@ class BeamContact(CoopSlave):
                         depends_on=poses)
         self.set_units("dX", POSE_UNITS)
         self.rng = np.random.default_rng(self.seed)
-        self.noise = np.zeros(6)
-        self.dX_prev = np.zeros(6)
-        self.dX_held = np.zeros(6)
+        self.noise = [0.0] * 6
+        self.dX_prev = [0.0] * 6
+        self.dX_held = [0.0] * 6
         self.held_key = None
         self.h_prev = 0.0
         self.clipped = [False] * 6
@@ -133,9 +133,9 @@ class BeamContact(CoopSlave):
     def initialize(self) -> None:
         """Seed the noise, draw the first sample; no displacement history yet (rate 0)."""
         self.rng = np.random.default_rng(self.seed)
-        self.noise = self.rng.standard_normal(6) * self.noise_std
-        self.dX_prev = np.zeros(6)
-        self.dX_held = np.zeros(6)
+        self.noise = self._draw_noise()
+        self.dX_prev = [0.0] * 6
+        self.dX_held = [0.0] * 6
         self.held_key = None
         self.h_prev = 0.0
         self.clipped = [False] * 6
@@ -144,7 +144,7 @@ class BeamContact(CoopSlave):
     # and robotics.frames, the same formulas as their numpy forms).
     def _rotation(self, name: str) -> tuple[float, ...]:
         try:
-            return rows_from_quat(getattr(self, name).tolist())
+            return rows_from_quat(getattr(self, name))
         except RoboticsError as exc:
             raise RoboticsError(f"input {name}: {exc}") from None
 
@@ -152,9 +152,8 @@ class BeamContact(CoopSlave):
         """dX and the TCP rotation (row-major) of the current inputs, memoized: the
         outputs are evaluated twice per step with the same poses (in the step, for the
         damper memory, and after it)."""
-        key = (self.p6.tobytes(), self.quat6.tobytes(), self.p2000.tobytes(),
-               self.quat2000.tobytes(), self.base_p.tobytes(), float(self.base_yaw),
-               float(self.beam_length))
+        key = exact_key(*self.p6, *self.quat6, *self.p2000, *self.quat2000, *self.base_p,
+                        self.base_yaw, self.beam_length)
         if key != self._displacement_key:
             self._displacement_value = self._compute_displacement()
             self._displacement_key = key
@@ -163,7 +162,7 @@ class BeamContact(CoopSlave):
     def _compute_displacement(self) -> tuple[list[float], tuple[float, ...]]:
         a11, a12, a13, a21, a22, a23, a31, a32, a33 = self._rotation("quat6")
         t_rot = self._rotation("quat2000")
-        p6x, p6y, p6z = self.p6.tolist()
+        p6x, p6y, p6z = self.p6
         (g11, g12, g13), (g21, g22, g23), (g31, g32, g33) = _GRASP
         length = float(self.beam_length)
         # Beam end in world: R6 GRASP, p6 + L x6 (wrench.beam_end_pose).
@@ -176,12 +175,12 @@ class BeamContact(CoopSlave):
         ex, ey, ez = p6x + length * a11, p6y + length * a21, p6z + length * a31
         # ... in the IRB 2000 base frame: Rz(yaw)^T (R, p - base_p).
         c, sn = math.cos(self.base_yaw), math.sin(self.base_yaw)
-        bx, by, bz = self.base_p.tolist()
+        bx, by, bz = self.base_p
         dx, dy, dz = ex - bx, ey - by, ez - bz
         end = (c * e11 + sn * e21, c * e12 + sn * e22, c * e13 + sn * e23, c * dx + sn * dy,
                -sn * e11 + c * e21, -sn * e12 + c * e22, -sn * e13 + c * e23, -sn * dx + c * dy,
                e31, e32, e33, dz)  # fmt: skip
-        px, py, pz = self.p2000.tolist()
+        px, py, pz = self.p2000
         tcp = (*t_rot[0:3], px, *t_rot[3:6], py, *t_rot[6:9], pz)
         return wrench.contact_displacement_floats(end, tcp), t_rot
 
@@ -193,10 +192,10 @@ class BeamContact(CoopSlave):
             self.input_problem = str(exc)
             self._rate_carries_over = False
             for out in (self.dX, self.F_contact, self.F_sensor):
-                out[:] = np.nan
+                out[:] = [math.nan] * 6
             return
         self.input_problem = ""
-        k = (*self.K.tolist(), *self.K_rot.tolist())
+        k = (*self.K, *self.K_rot)
         F = [kj * x for kj, x in zip(k, dX, strict=True)]
         self._rate_carries_over = False
         if self.h_prev > 0.0:
@@ -204,23 +203,22 @@ class BeamContact(CoopSlave):
             # over the last step to the current ones if new inputs were set since, else
             # from the inputs of the step before to those of the last step.
             if self._displacement_key == self.held_key:
-                new_x, old_x = self.dX_held.tolist(), self.dX_prev.tolist()
+                new_x, old_x = self.dX_held, self.dX_prev
             else:
-                new_x, old_x = dX, self.dX_held.tolist()
+                new_x, old_x = dX, self.dX_held
                 self._rate_carries_over = True
             h = self.h_prev
             for j in range(3):
                 F[j] += self.D[j] * ((new_x[j] - old_x[j]) / h)
-        F = [f + fd for f, fd in zip(F, self.F_dist.tolist(), strict=True)]
+        F = [f + fd for f, fd in zip(F, self.F_dist, strict=True)]
         # R_base_sensor = R_base_tcp R_sensor_tcp^T: its third row.
         s11, s12, s13, _, s21, s22, s23, _, s31, s32, s33, _ = _SENSOR_TCP_ROWS
         t31, t32, t33 = t_rot[6:9]
         r3 = (t31 * s11 + t32 * s12 + t33 * s13, t31 * s21 + t32 * s22 + t33 * s23,
               t31 * s31 + t32 * s32 + t33 * s33)
         at_sensor = wrench.to_sensor_frame_floats(F, _SENSOR_TCP_ROWS)
-        gravity = wrench.gravity_wrench_sensor_floats(r3, float(self.mass), self.cog.tolist())
-        self._partial_reading = [a + g + o for a, g, o in zip(at_sensor, gravity,
-                                                              self.offsets.tolist(),
+        gravity = wrench.gravity_wrench_sensor_floats(r3, self.mass, self.cog)
+        self._partial_reading = [a + g + o for a, g, o in zip(at_sensor, gravity, self.offsets,
                                                               strict=True)]
         self.dX[:] = dX
         self.F_contact[:] = F
@@ -229,7 +227,7 @@ class BeamContact(CoopSlave):
     def _set_reading(self) -> None:
         """``raw_reading`` and the saturated ``F_sensor`` from the noise-free part and the
         current noise sample (``(a + g + o) + n``: the sum of evaluate, term by term)."""
-        raw = [p + n for p, n in zip(self._partial_reading, self.noise.tolist(), strict=True)]
+        raw = [p + n for p, n in zip(self._partial_reading, self.noise, strict=True)]
         fr, tr = float(self.force_range), float(self.torque_range)
         self.raw_reading = raw
         self.F_sensor[:] = [min(max(v, -r), r) for v, r in zip(raw, (fr, fr, fr, tr, tr, tr),
@@ -260,17 +258,22 @@ class BeamContact(CoopSlave):
         self.clipped = clipped
         # Damper memory: the displacement of the inputs held over this step and over the
         # one before (see evaluate).
-        held = self.dX.copy()
+        held = list(self.dX)
         self.dX_prev = self.dX_held if self.h_prev > 0.0 else held
         self.dX_held = held
         self.held_key = self._displacement_key
         carries_over = self._rate_carries_over and step_size == self.h_prev
         self.h_prev = step_size
-        self.noise = self.rng.standard_normal(6) * self.noise_std
+        self.noise = self._draw_noise()
         if carries_over:
             self._set_reading()
             self._rate_carries_over = False
             self._outputs_current = True
+
+    def _draw_noise(self) -> list[float]:
+        """The next noise sample: six standard normal draws times ``noise_std``."""
+        return [z * s for z, s in zip(self.rng.standard_normal(6).tolist(), self.noise_std,
+                                      strict=True)]
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2DoStep; outputs left current when :meth:`advance` could set them."""

@@ -20,10 +20,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Variability
 
-from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError
+from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError, exact_key
 from robotics import irb2000
 from robotics.errors import RoboticsError
 from robotics.forcectl import (
@@ -84,7 +83,7 @@ class ForceControllerBase(CoopSlave):
         ``default_gains`` (the scheme's default gains) selects the default ``rate_gain``
         (:func:`robotics.forcectl.default_rate_gain`).
         """
-        self.active = np.ones(N_DOF, dtype=bool)
+        self.active = [True] * N_DOF
         for k in range(N_DOF):
             self.register_variable(Boolean(
                 f"active[{k + 1}]", start=True, causality=Fmi2Causality.parameter,
@@ -203,8 +202,8 @@ class ForceControllerBase(CoopSlave):
         """Zero law state; the filter starts at the current measurement; nominal references."""
         self._gains = self.gains()
         self.law_state = [0.0] * N_DOF
-        self.last_q_ref = self.q_nom.tolist()
-        self.last_qd_ref = self.qd_nom.tolist()
+        self.last_q_ref = list(self.q_nom)
+        self.last_qd_ref = list(self.qd_nom)
         self.chain_error = ""
         self.filter_state = (self._measured() if self.nonfinite_input() is None
                              else [0.0] * N_DOF)
@@ -214,12 +213,11 @@ class ForceControllerBase(CoopSlave):
     # the same numbers as its numpy functions); the inputs are checked finite first.
     def _measured(self) -> list[float]:
         """Gravity-compensated contact-frame wrench of the current inputs (memoized)."""
-        key = (self.F_sensor.tobytes(), self.q.tobytes(), float(self.mass_est),
-               self.cog_est.tobytes(), self.offset_est.tobytes())
+        key = exact_key(*self.F_sensor, *self.q, self.mass_est, *self.cog_est,
+                        *self.offset_est)
         if self._measured_key != key:
             self._measured_value = estimate_contact_wrench_floats(
-                self.F_sensor.tolist(), self.q.tolist(), self.mass_est,
-                self.cog_est.tolist(), self.offset_est.tolist())
+                self.F_sensor, self.q, self.mass_est, self.cog_est, self.offset_est)
             self._measured_key = key
         return self._measured_value
 
@@ -229,21 +227,19 @@ class ForceControllerBase(CoopSlave):
         return measured, (list(self.filter_state) if self.T_filter > 0.0 else measured)
 
     def _law_signal(self, f_est: list[float]) -> list[float]:
-        return law_input_floats(self._gains, f_est, self.F_ref.tolist(),
-                                self.dead_zone.tolist())
+        return law_input_floats(self._gains, f_est, self.F_ref, self.dead_zone)
 
     def _current_law_state(self) -> list[float]:
         return [0.0] * N_DOF if self.reset else list(self.law_state)
 
     def _selection(self) -> list[bool] | None:
-        active = self.active.tolist()
-        return None if all(active) else active
+        active = self.active
+        return None if all(active) else list(active)
 
     def _nominal_rows(self, q_nom: list[float]) -> tuple[float, ...]:
-        """``irb2000.fk_rows(q_nom)``, memoized on the bytes of the last ``q_nom`` (the
-        nominal references are often held over several steps; bytes, so that -0.0 and 0.0
-        stay apart)."""
-        key = self.q_nom.tobytes()
+        """``irb2000.fk_rows(q_nom)``, memoized on the last ``q_nom`` (the nominal
+        references are often held over several steps)."""
+        key = exact_key(*q_nom)
         if key != self._nominal_key:
             self._nominal_value = irb2000.fk_rows(q_nom)
             self._nominal_key = key
@@ -263,13 +259,13 @@ class ForceControllerBase(CoopSlave):
             x_mod, rate = law_output_rate_floats(self._gains, u, self._current_law_state(),
                                                  self._selection())
             gain = self.rate_gain
-            q_nom = self.q_nom.tolist()
+            q_nom = list(self.q_nom)
             if any(x_mod) or any(rate):
                 q_ref, qd_ref = joint_references_floats(
-                    q_nom, self.qd_nom.tolist(), self.q.tolist(), x_mod,
+                    q_nom, self.qd_nom, self.q, x_mod,
                     [gain * r for r in rate], nominal_rows=self._nominal_rows(q_nom))
             else:
-                q_ref, qd_ref = q_nom, self.qd_nom.tolist()
+                q_ref, qd_ref = q_nom, list(self.qd_nom)
         except RoboticsError as exc:
             self.chain_error = str(exc)
             self.q_ref[:] = self.last_q_ref

@@ -22,7 +22,7 @@ N = 6
 T_DEFAULT = 0.03
 #: Default initial joints: the first row of the bundled default trajectory table, so the
 #: robot starts where the default Trajectory FMU starts.
-Q0_DEFAULT = load_table()[2][0].copy()
+Q0_DEFAULT = load_table()[2][0].tolist()
 
 
 class IRB2000(JointPlant):
@@ -78,11 +78,10 @@ class IRB2000(JointPlant):
 
     def advance(self, current_time: float, step_size: float) -> None:
         """Exact step of the first-order joints, then the joint stops (robotics.plant)."""
-        q_ref = self.q_ref.tolist()
+        q_ref = self.q_ref
         T, factors = self.step_factors(step_size)
-        x, xd = first_order_step_floats(self.x.tolist(), q_ref, self.qd_ref.tolist(), T,
-                                        step_size, factors)
-        x, xd, hit = saturate_floats(x, xd, self.q_min.tolist(), self.q_max.tolist())
+        x, xd = first_order_step_floats(self.x, q_ref, self.qd_ref, T, step_size, factors)
+        x, xd, hit = saturate_floats(x, xd, self.q_min, self.q_max)
         if any(hit):
             self.warn_new_stops(x, q_ref, hit, current_time + step_size)
         self.store(x, xd, hit)

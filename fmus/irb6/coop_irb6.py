@@ -24,7 +24,7 @@ _ZEROS = (0.0,) * N
 _LIMITS = (irb6.JOINT_LIMITS[0].tolist(), irb6.JOINT_LIMITS[1].tolist())
 #: Default initial joints: the first row of the bundled default trajectory table, so the
 #: robot starts where the default Trajectory FMU starts.
-Q0_DEFAULT = load_table()[1][0].copy()
+Q0_DEFAULT = load_table()[1][0].tolist()
 
 
 class IRB6(JointPlant):
@@ -76,9 +76,9 @@ class IRB6(JointPlant):
 
     def advance(self, current_time: float, step_size: float) -> None:
         """Exact step of the first-order joints, then the joint stops (robotics.plant)."""
-        q_ref = self.q_ref.tolist()
+        q_ref = self.q_ref
         T, factors = self.step_factors(step_size)
-        x, xd = first_order_step_floats(self.x.tolist(), q_ref, _ZEROS, T, step_size, factors)
+        x, xd = first_order_step_floats(self.x, q_ref, _ZEROS, T, step_size, factors)
         lower, upper = _LIMITS
         x, xd, hit = saturate_floats(x, xd, lower, upper)
         # Parallelogram stop |q2 - q3| <= J23_LIMIT: joint 3 is held relative to joint 2.

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import CoopSlave, InvalidParameterError
+from fmus.common import CoopSlave, InvalidParameterError, exact_key
 from robotics.errors import RoboticsError
 from robotics.signals import KINDS, parse_table, waveform_value
 
@@ -81,9 +81,9 @@ class Signals(CoopSlave):
         tables), and a ``constant`` channel's value then too: per step only the other
         channels call :func:`robotics.signals.waveform_value`.
         """
-        key = (tuple(self.kind), self.offset.tobytes(), self.amplitude.tobytes(),
-               self.start.tobytes(), self.duration.tobytes(), self.slope.tobytes(),
-               self.freq.tobytes(), self.phase.tobytes())
+        key = (tuple(self.kind), exact_key(*self.offset, *self.amplitude, *self.start,
+                                           *self.duration, *self.slope, *self.freq,
+                                           *self.phase))
         if key != self._plan_key or self.tables is not self._plan_tables:
             self._plan = self._channel_plan()
             self._plan_key, self._plan_tables = key, self.tables
@@ -99,9 +99,8 @@ class Signals(CoopSlave):
         """Values of the constant channels, ``(index, kind, arguments)`` of the others."""
         values, varying = [0.0] * N_CHANNELS, []
         for i, (kind, off, amp, t0, dur, slope, freq, phase, tab) in enumerate(zip(
-                self.kind, self.offset.tolist(), self.amplitude.tolist(), self.start.tolist(),
-                self.duration.tolist(), self.slope.tolist(), self.freq.tolist(),
-                self.phase.tolist(), self.tables, strict=True)):
+                self.kind, self.offset, self.amplitude, self.start, self.duration, self.slope,
+                self.freq, self.phase, self.tables, strict=True)):
             arguments = dict(offset=off, amplitude=amp, start=t0, duration=dur, slope=slope,
                              freq=freq, phase=phase, times=None if tab is None else tab[0],
                              values=None if tab is None else tab[1])

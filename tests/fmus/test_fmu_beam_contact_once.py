@@ -34,7 +34,7 @@ def test_outputs_after_a_step_equal_a_full_evaluation_bitwise(pattern):
     start = np.array(slave.get_real(inputs))
     rng = np.random.default_rng(7)
     h = 1e-3
-    assert slave.D.tolist() == [100.0, 100.0, 100.0]  # damped: the rate term is exercised
+    assert slave.D == [100.0, 100.0, 100.0]  # damped: the rate term is exercised
     for k in range(60):
         if not (pattern == "inputs held every third step" and k % 3 == 0):
             slave.set_real(inputs, (start + rng.normal(0.0, 1e-3, len(start))).tolist())
