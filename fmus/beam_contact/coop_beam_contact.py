@@ -23,6 +23,8 @@ _SENSOR_TCP_ROWS = T_SENSOR_TCP[:3, :].ravel().tolist()
 _GRASP = GRASP_ROTATION.tolist()
 #: Default noise standard deviations, N and N.m (thesis: noise added, values not given).
 NOISE_STD_DEFAULT = np.array([0.2, 0.2, 0.2, 0.01, 0.01, 0.01])
+#: Noise samples (of six draws) taken from the generator at once.
+NOISE_BLOCK = 128
 
 
 def _default_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -98,6 +100,8 @@ class BeamContact(CoopSlave):
                         depends_on=poses)
         self.set_units("dX", POSE_UNITS)
         self.rng = np.random.default_rng(self.seed)
+        self.noise_block: list[float] = []  # drawn from rng, not used yet from noise_pos
+        self.noise_pos = 0
         self.noise = [0.0] * 6
         self.dX_prev = [0.0] * 6
         self.dX_held = [0.0] * 6
@@ -113,8 +117,8 @@ class BeamContact(CoopSlave):
         self._partial_reading = [0.0] * 6
         self._rate_carries_over = False
         self._outputs_current = False
-        self.add_state("rng", "noise", "dX_prev", "dX_held", "held_key", "h_prev", "clipped",
-                       "input_problem", "raw_reading")
+        self.add_state("rng", "noise_block", "noise_pos", "noise", "dX_prev", "dX_held",
+                       "held_key", "h_prev", "clipped", "input_problem", "raw_reading")
 
     def check_parameters(self) -> None:
         """Finite values, non-negative stiffness/damping/noise, positive ranges and mass."""
@@ -133,6 +137,7 @@ class BeamContact(CoopSlave):
     def initialize(self) -> None:
         """Seed the noise, draw the first sample; no displacement history yet (rate 0)."""
         self.rng = np.random.default_rng(self.seed)
+        self.noise_block, self.noise_pos = [], 0
         self.noise = self._draw_noise()
         self.dX_prev = [0.0] * 6
         self.dX_held = [0.0] * 6
@@ -195,8 +200,9 @@ class BeamContact(CoopSlave):
                 out[:] = [math.nan] * 6
             return
         self.input_problem = ""
-        k = (*self.K, *self.K_rot)
-        F = [kj * x for kj, x in zip(k, dX, strict=True)]
+        x1, x2, x3, x4, x5, x6 = dX
+        k1, k2, k3 = self.K
+        f1, f2, f3 = k1 * x1, k2 * x2, k3 * x3
         self._rate_carries_over = False
         if self.h_prev > 0.0:
             # Backward difference over the last communication step: from the inputs held
@@ -208,30 +214,47 @@ class BeamContact(CoopSlave):
                 new_x, old_x = dX, self.dX_held
                 self._rate_carries_over = True
             h = self.h_prev
-            for j in range(3):
-                F[j] += self.D[j] * ((new_x[j] - old_x[j]) / h)
-        F = [f + fd for f, fd in zip(F, self.F_dist, strict=True)]
+            d1, d2, d3 = self.D
+            f1 += d1 * ((new_x[0] - old_x[0]) / h)
+            f2 += d2 * ((new_x[1] - old_x[1]) / h)
+            f3 += d3 * ((new_x[2] - old_x[2]) / h)
+        kr1, kr2, kr3 = self.K_rot
+        e1, e2, e3, e4, e5, e6 = self.F_dist
+        F = [f1 + e1, f2 + e2, f3 + e3, kr1 * x4 + e4, kr2 * x5 + e5, kr3 * x6 + e6]
         # R_base_sensor = R_base_tcp R_sensor_tcp^T: its third row.
         s11, s12, s13, _, s21, s22, s23, _, s31, s32, s33, _ = _SENSOR_TCP_ROWS
         t31, t32, t33 = t_rot[6:9]
         r3 = (t31 * s11 + t32 * s12 + t33 * s13, t31 * s21 + t32 * s22 + t33 * s23,
               t31 * s31 + t32 * s32 + t33 * s33)
-        at_sensor = wrench.to_sensor_frame_floats(F, _SENSOR_TCP_ROWS)
-        gravity = wrench.gravity_wrench_sensor_floats(r3, self.mass, self.cog)
-        self._partial_reading = [a + g + o for a, g, o in zip(at_sensor, gravity, self.offsets,
-                                                              strict=True)]
+        a1, a2, a3, a4, a5, a6 = wrench.to_sensor_frame_floats(F, _SENSOR_TCP_ROWS)
+        g1, g2, g3, g4, g5, g6 = wrench.gravity_wrench_sensor_floats(r3, self.mass, self.cog)
+        o1, o2, o3, o4, o5, o6 = self.offsets
+        self._partial_reading = [a1 + g1 + o1, a2 + g2 + o2, a3 + g3 + o3, a4 + g4 + o4,
+                                 a5 + g5 + o5, a6 + g6 + o6]
         self.dX[:] = dX
         self.F_contact[:] = F
         self._set_reading()
 
+    def _within_range(self, reading) -> bool:
+        """Every element of a reading within the JR3 range (False for a NaN too)."""
+        fr, tr = self.force_range, self.torque_range
+        r1, r2, r3, r4, r5, r6 = reading
+        return (-fr <= r1 <= fr and -fr <= r2 <= fr and -fr <= r3 <= fr
+                and -tr <= r4 <= tr and -tr <= r5 <= tr and -tr <= r6 <= tr)
+
     def _set_reading(self) -> None:
         """``raw_reading`` and the saturated ``F_sensor`` from the noise-free part and the
         current noise sample (``(a + g + o) + n``: the sum of evaluate, term by term)."""
-        raw = [p + n for p, n in zip(self._partial_reading, self.noise, strict=True)]
-        fr, tr = float(self.force_range), float(self.torque_range)
+        p1, p2, p3, p4, p5, p6 = self._partial_reading
+        n1, n2, n3, n4, n5, n6 = self.noise
+        raw = [p1 + n1, p2 + n2, p3 + n3, p4 + n4, p5 + n5, p6 + n6]
         self.raw_reading = raw
-        self.F_sensor[:] = [min(max(v, -r), r) for v, r in zip(raw, (fr, fr, fr, tr, tr, tr),
-                                                                  strict=True)]
+        if self._within_range(raw):
+            self.F_sensor[:] = raw
+        else:
+            fr, tr = self.force_range, self.torque_range
+            self.F_sensor[:] = [min(max(v, -r), r)
+                                for v, r in zip(raw, (fr, fr, fr, tr, tr, tr), strict=True)]
 
     def advance(self, current_time: float, step_size: float) -> None:
         """Remember dX for the next rate, warn on saturation, draw the next noise sample.
@@ -245,9 +268,12 @@ class BeamContact(CoopSlave):
         self._refresh()
         if self.input_problem:
             raise RoboticsError(self.input_problem)
-        fr, tr = float(self.force_range), float(self.torque_range)
+        fr, tr = self.force_range, self.torque_range
         limits = (fr, fr, fr, tr, tr, tr)
-        clipped = [abs(v) > r for v, r in zip(self.raw_reading, limits, strict=True)]
+        if self._within_range(self.raw_reading):
+            clipped = [False] * 6
+        else:
+            clipped = [abs(v) > r for v, r in zip(self.raw_reading, limits, strict=True)]
         if any(clipped):
             labels = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
             for i, (now, before) in enumerate(zip(clipped, self.clipped, strict=True)):
@@ -271,9 +297,20 @@ class BeamContact(CoopSlave):
             self._outputs_current = True
 
     def _draw_noise(self) -> list[float]:
-        """The next noise sample: six standard normal draws times ``noise_std``."""
-        return [z * s for z, s in zip(self.rng.standard_normal(6).tolist(), self.noise_std,
-                                      strict=True)]
+        """The next noise sample: six standard normal draws times ``noise_std``.
+
+        The draws come from ``rng`` in blocks of :data:`NOISE_BLOCK` samples: the same
+        numbers as six draws per step (a numpy Generator's stream does not depend on how
+        it is cut), for a fraction of the cost of a generator call per step.
+        """
+        pos = self.noise_pos
+        if pos + 6 > len(self.noise_block):
+            self.noise_block = self.rng.standard_normal(6 * NOISE_BLOCK).tolist()
+            pos = 0
+        z1, z2, z3, z4, z5, z6 = self.noise_block[pos:pos + 6]
+        self.noise_pos = pos + 6
+        s1, s2, s3, s4, s5, s6 = self.noise_std
+        return [z1 * s1, z2 * s2, z3 * s3, z4 * s4, z5 * s5, z6 * s6]
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2DoStep; outputs left current when :meth:`advance` could set them."""

@@ -129,6 +129,29 @@ def test_noise_is_seeded_and_has_the_requested_std(py_slave):
     assert np.allclose(std, [0.2, 0.2, 0.2, 0.01, 0.01, 0.01], rtol=0.1)
 
 
+def test_noise_is_the_generator_stream_in_order_and_restored_with_the_state(py_slave):
+    # The noise of step k is draws 6k..6k+5 of default_rng(seed) times noise_std, whatever
+    # block the FMU draws them in; a state saved mid-block and restored replays it bitwise.
+    std = np.array([0.2, 0.2, 0.2, 0.01, 0.01, 0.01])
+    quiet = _quiet(py_slave).vector("F_sensor", 6)
+    s = py_slave(BeamContact, {"seed": 11})
+    n = 300  # more than two blocks of the FMU's draws
+    got = []
+    for k in range(n):
+        got.append(s.vector("F_sensor", 6))
+        if k == 100:
+            state, replay_from = s.slave._get_fmu_state(), k
+        assert s.slave.do_step(k * 1e-3, 1e-3)
+    expected = np.random.default_rng(11).standard_normal((n, 6)) * std
+    np.testing.assert_allclose(np.array(got) - quiet, expected, rtol=0, atol=1e-12)
+    s.slave._set_fmu_state(state)
+    replay = []
+    for k in range(replay_from, n):
+        replay.append(s.vector("F_sensor", 6))
+        assert s.slave.do_step(k * 1e-3, 1e-3)
+    assert np.array(replay).tobytes() == np.array(got[replay_from:]).tobytes()
+
+
 def test_zero_quaternion_refuses_the_step_naming_the_input(py_slave):
     s = _quiet(py_slave)
     s.set_vector("quat2000", [0.0, 0.0, 0.0, 0.0])
