@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from fmus.common import CoopSlave, InvalidParameterError, exact_key
+from fmus.common import CoopSlave, InvalidParameterError
 from robotics.errors import RoboticsError
 from robotics.frames import quat_from_rows
 from robotics.plant import check_time_constants, first_order_factors
@@ -33,7 +33,7 @@ class JointPlant(CoopSlave):
         self.xd = [0.0] * n
         self.at_stop = [False] * n
         self.add_state("x", "xd", "at_stop")
-        self._factor_key = None
+        self._factor_h = None
         self._factor_value = ([], [])
 
     def check_time_constants(self) -> None:
@@ -60,12 +60,12 @@ class JointPlant(CoopSlave):
 
     def step_factors(self, step_size: float) -> tuple[list[float], list[float]]:
         """A copy of ``T`` and :func:`robotics.plant.first_order_factors` ``(T, h)``,
-        memoized on the step size and ``T``."""
-        key = exact_key(step_size, *self.T)
-        if key != self._factor_key:
+        memoized on the step size and ``T`` (positive: equal values are the same bits)."""
+        T, factors = self._factor_value
+        if step_size != self._factor_h or self.T != T:
             T = list(self.T)
             self._factor_value = (T, first_order_factors(T, step_size))
-            self._factor_key = key
+            self._factor_h = step_size
         return self._factor_value
 
     def warn_new_stops(self, x, q_ref, hit, t_end: float) -> None:

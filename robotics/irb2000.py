@@ -149,6 +149,8 @@ _HALF_PI = _PI / 2
 
 def _q6(q, name: str = "q") -> list[float]:
     """Six joint values as Python floats; raises RoboticsError naming ``name``."""
+    if type(q) is list and len(q) == 6:  # the plain-float hot path
+        return list(map(float, q))
     values = q.tolist() if isinstance(q, np.ndarray) else list(q)
     if len(values) != 6:
         raise RoboticsError(f"{ROBOT}: {name} must hold 6 joint values, got {len(values)}")

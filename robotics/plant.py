@@ -175,6 +175,12 @@ def saturate_floats(q, qd, lower, upper) -> tuple[list[float], list[float], list
     q_sat, qd_sat : list of float
     at_stop : list of bool
     """
+    for x, lo, hi in zip(q, lower, upper, strict=True):
+        if not lo <= x <= hi:
+            break
+    else:  # every joint inside its limits (the usual case): nothing to change
+        if len(qd) == len(q):
+            return list(q), list(qd), [False] * len(q)
     q_sat, qd_sat, at_stop = [], [], []
     for x, v, lo, hi in zip(q, qd, lower, upper, strict=True):
         below, above = x < lo, x > hi

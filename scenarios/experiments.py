@@ -71,11 +71,11 @@ STOP_TIME = 8.0
 
 #: Where each component runs with two processes (``--jobs 2``; 0 the master, 1 the worker):
 #: balanced by the microseconds each spends inside its FMI calls per 1 ms step
-#: (``bench/bench_experiments.py --floor-only``: controller 65, contact 51, irb6 26,
-#: irb2000 24, trajectory 13, disturbance 9, fref 7), the master's own work (about 15)
-#: counted on its side: about 101 us in the worker against 108 in the master.
-PLACEMENT_TWO_PROCESSES = {"trajectory": 1, "irb6": 0, "irb2000": 1, "contact": 0,
-                           "disturbance": 0, "controller": 1, "fref": 0}
+#: (``orchestrator run ... --jobs 2 --timing``: controller 57, contact 27, irb6 18,
+#: irb2000 17, trajectory 10, disturbance 8, fref 7), the master's own work (about 8)
+#: counted on its side: about 76 us in the worker against 77 in the master.
+PLACEMENT_TWO_PROCESSES = {"trajectory": 1, "irb6": 0, "irb2000": 0, "contact": 0,
+                           "disturbance": 1, "controller": 1, "fref": 0}
 #: The same for position control (no controller, no F_ref source): 64 us in the worker
 #: against 74 in the master.
 PLACEMENT_TWO_PROCESSES_POSITION = {"trajectory": 1, "irb6": 0, "irb2000": 0, "contact": 1,

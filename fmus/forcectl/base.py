@@ -160,6 +160,7 @@ class ForceControllerBase(CoopSlave):
         self._nominal_key = None
         self._nominal_value = ()
         self._inputs_checked = False
+        self._step_signal: tuple[list[float], list[float]] | None = None
 
     def _active_getter(self, k):
         return lambda: bool(self.active[k])
@@ -254,8 +255,11 @@ class ForceControllerBase(CoopSlave):
         try:
             if bad is not None:
                 raise RoboticsError(f"input {bad} is not finite")
-            _, f_est = self._estimate()
-            u = self._law_signal(f_est)
+            if self._inputs_checked and self._step_signal is not None:
+                f_est, u = self._step_signal
+            else:
+                _, f_est = self._estimate()
+                u = self._law_signal(f_est)
             x_mod, rate = law_output_rate_floats(self._gains, u, self._current_law_state(),
                                                  self._selection())
             gain = self.rate_gain
@@ -285,6 +289,9 @@ class ForceControllerBase(CoopSlave):
             raise RoboticsError(f"step size h = {step_size} s must be a positive finite number")
         measured, f_est = self._estimate()
         u = self._law_signal(f_est)
+        # Unfiltered, the evaluation at the end of the step sees the same estimate and law
+        # input (the inputs are held): do_step hands them over.
+        self._step_signal = (f_est, u) if self.T_filter == 0.0 else None
         state = law_state_step_floats(self._gains, u, self._current_law_state(), step_size,
                                       self._selection())
         self.law_state = [0.0] * N_DOF if self.reset else state
@@ -302,6 +309,7 @@ class ForceControllerBase(CoopSlave):
             self._refresh()
         finally:
             self._inputs_checked = False
+            self._step_signal = None
         if self.chain_error:
             self.error(f"{self.modelName}: at t = {current_time + step_size} s: "
                        f"{self.chain_error}")
