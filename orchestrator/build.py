@@ -157,8 +157,14 @@ def read_model_info(fmu: str | Path) -> ModelInfo:
     fmu = Path(fmu)
     if not fmu.exists():
         raise SystemStructureError([f"FMU file {fmu} does not exist"])
+    # The loader's checks read (and validated) the same file already. (Imported here:
+    # worker processes import this module and need none of the SSD checks.)
+    from orchestrator.validate import validated_model_description
+
+    md = validated_model_description(fmu) if fmu.is_file() else None
     try:
-        md = fmpy.read_model_description(str(fmu), validate=False)
+        if md is None:
+            md = fmpy.read_model_description(str(fmu), validate=False)
     except Exception as exc:  # fmpy raises plain Exception and lxml/zip errors
         raise SystemStructureError([f"{fmu}: cannot read modelDescription.xml: {exc}"]) from exc
     if md.fmiVersion != "2.0":

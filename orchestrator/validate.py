@@ -77,11 +77,24 @@ def model_description(fmu: Path) -> ModelDescription:
     Exception
         Whatever fmpy raises for an unreadable or invalid model description.
     """
-    st = fmu.stat()
-    key = (str(fmu.resolve()), st.st_size, st.st_mtime_ns)
+    key = _md_key(fmu)
     if key not in _md_cache:
         _md_cache[key] = read_model_description(str(fmu))
     return _md_cache[key]
+
+
+def validated_model_description(fmu: Path) -> ModelDescription | None:
+    """The model description :func:`model_description` read and validated already for
+    this FMU file (same path, size and modification time), else None."""
+    try:
+        return _md_cache.get(_md_key(fmu))
+    except OSError:
+        return None
+
+
+def _md_key(fmu: Path) -> tuple[str, int, int]:
+    st = fmu.stat()
+    return (str(fmu.resolve()), st.st_size, st.st_mtime_ns)
 
 
 # Endpoint keys: ("c", component full name, connector) or ("s", system path, connector).

@@ -172,12 +172,17 @@ def write_package_dir(fmu_dir: Path, out_dir: Path) -> Path:
 
 
 def zip_dir(src: Path, archive: Path) -> Path:
-    """Zip ``src`` deterministically (sorted entries, fixed timestamps)."""
+    """Zip ``src`` deterministically (sorted entries, fixed timestamps).
+
+    FMUs are stored, not deflated: they are zip archives already (deflating them again
+    saved 1 % and cost every importer its decompression).
+    """
     archive.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zf:
         for f in sorted(p for p in src.rglob("*") if p.is_file()):
             info = zipfile.ZipInfo(f.relative_to(src).as_posix(), ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
+            info.compress_type = (zipfile.ZIP_STORED if f.suffix == ".fmu"
+                                  else zipfile.ZIP_DEFLATED)
             info.external_attr = 0o644 << 16
             zf.writestr(info, f.read_bytes())
     return archive
