@@ -12,11 +12,11 @@ vector), with a unit and a description. The base class then provides:
   a parameter or the state changed since the last evaluation, so ``fmi2GetReal`` after
   ``fmi2SetReal`` returns the output for the new input;
 * fast ``fmi2GetReal``/``fmi2SetReal`` (:meth:`CoopSlave.get_real`,
-  :meth:`CoopSlave.set_real`): a list of value references is compiled once into the
-  attributes and elements it touches, then read by concatenating those attributes and
-  written one slice per run of consecutive elements, instead of pythonfmu's per-scalar
-  getter and setter calls (the per-scalar getters stay registered and give the same
-  values). A vector variable is a plain list of floats, the form the plain-float
+  :meth:`CoopSlave.set_real`): a list of value references is compiled once into a
+  function of the attributes and elements it touches (one list display to read, one
+  slice assignment per run of consecutive elements to write), instead of pythonfmu's
+  per-scalar getter and setter calls (the per-scalar getters stay registered and give
+  the same values). A vector variable is a plain list of floats, the form the plain-float
   ``robotics`` kernels take and return (assign in place, ``x[:] = values``, or a new
   list); a scalar is a float. Their memos key on :func:`exact_key`;
 * input checking: a ``doStep`` with a NaN or infinite input is refused with
@@ -44,9 +44,11 @@ inputs end a step in ``fmi2Discard``.
 from __future__ import annotations
 
 import copy
+import keyword
 import math
 import struct
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import NamedTuple
 from xml.etree.ElementTree import Element, SubElement
 
@@ -158,12 +160,17 @@ class _Slot(NamedTuple):
 
 
 def _get_plan(slots: Sequence[_Slot]) -> tuple:
-    """Compiled read of a list of scalars: ``(refresh, attrs, picks)``.
+    """Compiled read of a list of scalars: ``(refresh, read)``.
 
-    ``attrs`` is a list of ``(attribute, is_vector)``; the read concatenates their values
-    (the elements of a vector) and ``picks`` selects from that list (None: all of it, in
-    order). ``refresh``: an output is among them.
+    ``read(slave)`` returns the list of their values: a function generated for this list
+    (one list display of whole vectors or of single elements), or, for an attribute name
+    that is no Python identifier, a loop doing the same. ``refresh``: an output is among
+    them.
     """
+    refresh = any(slot.output for slot in slots)
+    names = {slot.attr for slot in slots}
+    if not all(name.isidentifier() and not keyword.iskeyword(name) for name in names):
+        return refresh, partial(_read_slots, tuple(slots))
     attrs: list[tuple[str, bool]] = []
     offsets: dict[str, int] = {}
     picks = []
@@ -174,14 +181,23 @@ def _get_plan(slots: Sequence[_Slot]) -> tuple:
             attrs.append((slot.attr, slot.index is not None))
             width += slot.size
         picks.append(offsets[slot.attr] + (slot.index or 0))
-    if picks == list(range(width)):
-        picks = None
-    return any(slot.output for slot in slots), attrs, picks
+    if picks == list(range(width)):  # whole attributes, in order
+        items = [f"*s.{name}" if vector else f"float(s.{name})" for name, vector in attrs]
+    else:
+        items = [f"s.{slot.attr}[{slot.index}]" if slot.index is not None
+                 else f"float(s.{slot.attr})" for slot in slots]
+    return refresh, _compiled(f"lambda s: [{', '.join(items)}]")
 
 
-def _set_plan(slots: Sequence[_Slot]) -> tuple:
-    """Compiled write: ``(attr, lo, hi, a, b)`` runs, ``attr[lo:hi] = values[a:b]``
-    (``lo`` None: ``attr = float(values[a])``, a scalar)."""
+def _read_slots(slots: tuple[_Slot, ...], slave) -> list:
+    return [getattr(slave, slot.attr)[slot.index] if slot.index is not None
+            else float(getattr(slave, slot.attr)) for slot in slots]
+
+
+def _set_plan(slots: Sequence[_Slot]) -> Callable:
+    """Compiled write ``write(slave, values)``: one slice assignment per run of consecutive
+    elements of a vector (``attr[lo:hi] = values[a:b]``), ``attr = float(values[a])`` for
+    a scalar; generated like the reads of :func:`_get_plan`."""
     runs: list[list] = []
     for a, slot in enumerate(slots):
         last = runs[-1] if runs else None
@@ -192,7 +208,28 @@ def _set_plan(slots: Sequence[_Slot]) -> tuple:
             continue
         lo = slot.index
         runs.append([slot.attr, lo, None if lo is None else lo + 1, a, a + 1])
-    return tuple(tuple(r) for r in runs)
+    if not all(r[0].isidentifier() and not keyword.iskeyword(r[0]) for r in runs):
+        return partial(_write_runs, tuple(tuple(r) for r in runs))
+    lines = [f"s.{name} = float(v[{a}])" if lo is None else f"s.{name}[{lo}:{hi}] = v[{a}:{b}]"
+             for name, lo, hi, a, b in runs]
+    return _compiled("def write(s, v):\n    " + "\n    ".join(lines) + "\n", "write")
+
+
+def _write_runs(runs: tuple, slave, values) -> None:
+    for name, lo, hi, a, b in runs:
+        if lo is None:
+            setattr(slave, name, float(values[a]))
+        else:
+            getattr(slave, name)[lo:hi] = values[a:b]
+
+
+def _compiled(source: str, name: str | None = None) -> Callable:
+    """The function of ``source`` (a lambda expression, or a ``def name``), compiled."""
+    if name is None:
+        return eval(source, {"float": float})  # noqa: S307 - source built above
+    namespace = {"float": float}
+    exec(source, namespace)  # noqa: S102 - source built above
+    return namespace[name]
 
 
 class CoopSlave(Fmi2Slave):
@@ -459,11 +496,10 @@ class CoopSlave(Fmi2Slave):
         """fmi2GetReal: the values of ``vrs``, outputs evaluated first when stale.
 
         The same values as pythonfmu's per-scalar getters, read in one go: the first
-        call with a given list of value references compiles it into a plan (which
-        attributes, which elements); later calls concatenate those attributes and pick
-        from it. Value references of variables not declared with
-        the ``add_*`` helpers go through pythonfmu's per-scalar path (which raises
-        ``TypeError`` for a non-Real variable).
+        call with a given list of value references compiles it into a read function
+        (:func:`_get_plan`), which later calls run. Value references of variables not
+        declared with the ``add_*`` helpers go through pythonfmu's per-scalar path (which
+        raises ``TypeError`` for a non-Real variable).
         """
         key = tuple(vrs)
         plan = self._get_plans.get(key, _UNSEEN)
@@ -471,16 +507,10 @@ class CoopSlave(Fmi2Slave):
             plan = self._compile(key, self._get_plans, _get_plan)
         if plan is None:
             return super().get_real(vrs)
-        refresh, attrs, picks = plan
+        refresh, read = plan
         if refresh and self._dirty:
             self._refresh()
-        values: list = []
-        for name, vector in attrs:
-            if vector:
-                values += getattr(self, name)
-            else:
-                values.append(float(getattr(self, name)))
-        return values if picks is None else [values[i] for i in picks]
+        return read(self)
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         """fmi2SetReal: write ``values`` to ``vrs`` (runs of a vector at once), mark stale.
@@ -513,11 +543,7 @@ class CoopSlave(Fmi2Slave):
         if plan is None:
             super().set_real(vrs, values)
             return
-        for name, lo, hi, a, b in plan:
-            if lo is None:
-                setattr(self, name, float(values[a]))
-            else:
-                getattr(self, name)[lo:hi] = values[a:b]
+        plan(self, values)
         self._dirty = True
 
     def _drop_fixed(self, vrs: Sequence[int], values: Sequence,

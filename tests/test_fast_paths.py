@@ -15,6 +15,7 @@ import pytest
 from pythonfmu import Fmi2Slave
 from scipy.spatial.transform import Rotation
 
+from fmus.common import CoopSlave
 from fmus.irb2000.coop_irb2000 import IRB2000
 from fmus.signals.coop_signals import Signals
 from robotics import forcectl, frames, irb6, irb2000, plant, signals
@@ -204,6 +205,43 @@ def test_get_real_plan_equals_the_per_scalar_getters():
     whole = [vr[f"q[{k}]"] for k in range(1, 7)]
     assert s.get_real(whole) == Fmi2Slave.get_real(s, whole)
     assert s.get_real([vr["q_ref[3]"]]) == [0.3]
+
+
+class _OddNames(CoopSlave):
+    """Variables whose names are no Python identifiers (or a keyword): the generated
+    reads and writes fall back to getattr."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.add_parameter("lambda", 2.0, None, "a keyword")
+        self.add_input("u-in", 0.0, None, "not an identifier", size=3)
+        self.add_output("y out", None, "not an identifier", size=3, depends_on=("u-in",))
+        self.add_output("y", None, "an identifier", size=2, depends_on=("u-in",))
+
+    def evaluate(self):
+        u = getattr(self, "u-in")
+        getattr(self, "y out")[:] = [getattr(self, "lambda") * v for v in u]
+        self.y[:] = u[:2]
+
+    def advance(self, current_time, step_size):
+        pass
+
+
+@pytest.mark.parametrize("cls", [_OddNames, IRB2000, Signals])
+def test_generated_reads_and_writes_equal_the_per_scalar_path(cls):
+    s, vr = _slave(cls)
+    reals = [v for v, var in s.vars.items() if type(var).__name__ == "UnitReal"]
+    writable = [v for v in reals if s.vars[v].causality.name in ("input", "parameter")
+                and s.vars[v].variability.name != "fixed"]
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        picks = rng.choice(reals, size=rng.integers(1, len(reals) + 1)).tolist()
+        assert s.get_real(picks) == Fmi2Slave.get_real(s, picks)
+        if writable:
+            chosen = rng.permutation(writable)[:rng.integers(1, len(writable) + 1)].tolist()
+            values = rng.normal(size=len(chosen)).tolist()
+            s.set_real(chosen, values)
+            assert Fmi2Slave.get_real(s, chosen) == values
 
 
 def test_set_real_runs_and_refusals():
