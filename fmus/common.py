@@ -267,6 +267,9 @@ class CoopSlave(Fmi2Slave):
         self._fixed_vrs: dict[type, frozenset[int]] = {}
         self._real_parameters: frozenset[int] | None = None
         self._set_guarded: dict[tuple[int, ...], bool] = {}
+        #: Counts the writes that may have changed a parameter (fmi2Set* of a parameter,
+        #: a per-scalar setter, a state restore): a memo of parameters keys on it.
+        self.parameters_version = 0
 
     # ------------------------------------------------------------------ declaration
     def _register_real(self, name, size, causality, variability, initial, unit, description,
@@ -324,10 +327,12 @@ class CoopSlave(Fmi2Slave):
                 def set_(value):
                     setattr(self, name, float(value))
                     self._dirty = True
+                    self.parameters_version += 1
             else:
                 def set_(value):
                     getattr(self, name)[k] = float(value)
                     self._dirty = True
+                    self.parameters_version += 1
             return set_
         return setter_of
 
@@ -521,11 +526,12 @@ class CoopSlave(Fmi2Slave):
             For an output (it has no setter) or a non-Real variable, naming it.
         """
         key = tuple(vrs)
-        if self.initialized:
-            guarded = self._set_guarded.get(key)
-            if guarded is None:
-                guarded = self._set_guarded[key] = not self._guarded_reals().isdisjoint(key)
-            if guarded:
+        guarded = self._set_guarded.get(key)
+        if guarded is None:
+            guarded = self._set_guarded[key] = not self._guarded_reals().isdisjoint(key)
+        if guarded:
+            self.parameters_version += 1
+            if self.initialized:
                 kept = self._drop_fixed(vrs, values, Real)
                 if kept is not None:
                     vrs, values = kept
@@ -602,6 +608,7 @@ class CoopSlave(Fmi2Slave):
         if vrs:
             setter(vrs, values)
             self._dirty = True
+            self.parameters_version += 1
 
     def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
         """fmi2SetInteger; a fixed parameter keeps its value after initialization."""
@@ -720,6 +727,7 @@ class CoopSlave(Fmi2Slave):
         for name, value in state.items():
             setattr(self, name, copy.deepcopy(value))
         self._dirty = True
+        self.parameters_version += 1
 
     # ------------------------------------------------------------------ model description
     def to_xml(self, model_options=None) -> Element:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -29,6 +30,7 @@ __all__ = [
     "table",
     "parse_table",
     "waveform",
+    "waveform_function",
     "waveform_value",
 ]
 
@@ -163,7 +165,7 @@ def waveform(kind: str, t, *, offset: float = 0.0, amplitude: float = 0.0, start
 def waveform_value(kind: str, t: float, *, offset: float = 0.0, amplitude: float = 0.0,
                    start: float = 0.0, duration: float = 0.0, slope: float = 0.0,
                    freq: float = 0.0, phase: float = 0.0, times=None, values=None) -> float:
-    """:func:`waveform` at one time ``t``, as a plain float (the per-step hot path).
+    """:func:`waveform` at one time ``t``, as a plain float.
 
     The same numbers as ``float(waveform(kind, t, ...))`` (the sine through ``np.sin``, the
     table by the interpolation rule of ``np.interp``) without numpy arrays.
@@ -189,23 +191,42 @@ def waveform_value(kind: str, t: float, *, offset: float = 0.0, amplitude: float
         For an unknown ``kind``, a negative pulse ``duration`` or a ``table`` without
         breakpoints.
     """
+    return waveform_function(kind, offset=offset, amplitude=amplitude, start=start,
+                             duration=duration, slope=slope, freq=freq, phase=phase,
+                             times=times, values=values)(t)
+
+
+def waveform_function(kind: str, *, offset: float = 0.0, amplitude: float = 0.0,
+                      start: float = 0.0, duration: float = 0.0, slope: float = 0.0,
+                      freq: float = 0.0, phase: float = 0.0, times=None,
+                      values=None) -> Callable[[float], float]:
+    """The function ``t -> waveform_value(kind, t, ...)`` of fixed arguments (the
+    per-step hot path: the arguments are checked and bound once).
+
+    Parameters and raises as :func:`waveform_value`.
+    """
     if kind == "constant":
-        return 0.0 + offset
+        value = 0.0 + offset
+        return lambda t: value
     if kind == "step":
-        return offset + amplitude * float(t >= start)
+        return lambda t: offset + amplitude * float(t >= start)
     if kind == "pulse":
         if duration < 0.0:
             raise RoboticsError(f"pulse: duration = {duration} s must not be negative")
-        return offset + amplitude * float(t >= start and t < start + duration)
+        return lambda t: offset + amplitude * float(t >= start and t < start + duration)
     if kind == "ramp":
-        return offset + slope * max(t - start, 0.0)
+        return lambda t: offset + slope * max(t - start, 0.0)
     if kind == "sine":
-        on = float(t >= start)
-        return float(offset + on * amplitude * np.sin(2.0 * math.pi * freq * (t - start) + phase))
+        def sine(t: float) -> float:
+            on = float(t >= start)
+            return float(offset + on * amplitude
+                         * np.sin(2.0 * math.pi * freq * (t - start) + phase))
+        return sine
     if kind == "table":
         if times is None or values is None:
             raise RoboticsError("waveform 'table' needs times and values")
-        return _interp(t, list(times), list(values))
+        xp, fp = list(times), list(values)
+        return lambda t: _interp(t, xp, fp)
     raise RoboticsError(f"unknown waveform kind {kind!r}; expected one of {', '.join(KINDS)}")
 
 

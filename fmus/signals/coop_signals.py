@@ -5,12 +5,14 @@ Equations and variables: ``fmus/signals/README.md``. Waveforms: :mod:`robotics.s
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import CoopSlave, InvalidParameterError, exact_key
+from fmus.common import CoopSlave, InvalidParameterError
 from robotics.errors import RoboticsError
-from robotics.signals import KINDS, parse_table, waveform_value
+from robotics.signals import KINDS, parse_table, waveform_function
 
 N_CHANNELS = 6
 
@@ -45,9 +47,9 @@ class Signals(CoopSlave):
         self.time = 0.0
         self.tables: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.add_state("time", "tables")
-        self._plan_key = None
+        self._plan_version = -1
         self._plan_tables = None
-        self._plan: tuple[list[float], list[tuple[int, str, dict]]] = ([0.0] * n, [])
+        self._plan: tuple[list[float], list[tuple[int, Callable]]] = ([0.0] * n, [])
 
     def check_parameters(self) -> None:
         """Finite numbers, known kinds, non-negative durations, well-formed tables."""
@@ -77,37 +79,36 @@ class Signals(CoopSlave):
     def evaluate(self) -> None:
         """``y[i] = waveform_i(time)``.
 
-        The channel arguments are collected once per set of parameter values (and
-        tables), and a ``constant`` channel's value then too: per step only the other
-        channels call :func:`robotics.signals.waveform_value`.
+        The channels are bound once per set of parameter values (and tables): a
+        ``constant`` channel's value, the waveform function of each other channel
+        (:func:`robotics.signals.waveform_function`); per step only the latter run.
         """
-        key = (tuple(self.kind), exact_key(*self.offset, *self.amplitude, *self.start,
-                                           *self.duration, *self.slope, *self.freq,
-                                           *self.phase))
-        if key != self._plan_key or self.tables is not self._plan_tables:
+        if (self.parameters_version != self._plan_version
+                or self.tables is not self._plan_tables):
             self._plan = self._channel_plan()
-            self._plan_key, self._plan_tables = key, self.tables
+            self._plan_version, self._plan_tables = self.parameters_version, self.tables
         values, varying = self._plan
         if varying:
             t = self.time
             values = list(values)
-            for i, kind, arguments in varying:
-                values[i] = waveform_value(kind, t, **arguments)
+            for i, function in varying:
+                values[i] = function(t)
         self.y[:] = values
 
-    def _channel_plan(self) -> tuple[list[float], list[tuple[int, str, dict]]]:
-        """Values of the constant channels, ``(index, kind, arguments)`` of the others."""
+    def _channel_plan(self) -> tuple[list[float], list[tuple[int, Callable]]]:
+        """Values of the constant channels, ``(index, waveform function)`` of the others."""
         values, varying = [0.0] * N_CHANNELS, []
         for i, (kind, off, amp, t0, dur, slope, freq, phase, tab) in enumerate(zip(
                 self.kind, self.offset, self.amplitude, self.start, self.duration, self.slope,
                 self.freq, self.phase, self.tables, strict=True)):
-            arguments = dict(offset=off, amplitude=amp, start=t0, duration=dur, slope=slope,
-                             freq=freq, phase=phase, times=None if tab is None else tab[0],
-                             values=None if tab is None else tab[1])
+            function = waveform_function(
+                kind, offset=off, amplitude=amp, start=t0, duration=dur, slope=slope,
+                freq=freq, phase=phase, times=None if tab is None else tab[0],
+                values=None if tab is None else tab[1])
             if kind == "constant":
-                values[i] = waveform_value(kind, 0.0, **arguments)
+                values[i] = function(0.0)
             else:
-                varying.append((i, kind, arguments))
+                varying.append((i, function))
         return values, varying
 
     def advance(self, current_time: float, step_size: float) -> None:
