@@ -54,7 +54,7 @@ from __future__ import annotations
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 from time import perf_counter
 from typing import Protocol
@@ -71,7 +71,8 @@ from orchestrator.build import (
 from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
-from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, WorkerError
+from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, STEP_B, WorkerError
+from orchestrator.transfer import GatherSpec, gather_call
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 #: Order of the phases of a Jacobi step, for reporting the first failure of a step.
@@ -171,19 +172,6 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
     return selected
 
 
-def _affine(buffer: np.ndarray, factor: np.ndarray, offset: np.ndarray) -> None:
-    np.multiply(buffer, factor, out=buffer)
-    np.add(buffer, offset, out=buffer)
-
-
-def _remap(buffer: np.ndarray, tables: list[tuple[int, dict[int, int]]]) -> None:
-    """Apply the value maps of mapped connections (SSP MappingTransformations) in place:
-    ``buffer[i]`` becomes ``table[buffer[i]]`` where the table has that value."""
-    for i, table in tables:
-        value = int(buffer[i])
-        buffer[i] = table.get(value, value)
-
-
 def _chain(calls: list[Callable]) -> Callable | None:
     """One callable for several transfers of one component (None when there is none);
     it returns the worst status of the calls (0 for calls that return None)."""
@@ -257,6 +245,12 @@ class _Port:
     inputs: list[np.ndarray]
     set_calls: list[Callable[[], int]]
     get_calls: list[Callable[[], int]]
+    # With workers, the same transfers on the second value buffer (see _layout); for a
+    # component in a worker its gathers are handles there, on the first and the second.
+    gather_b: Callable[[], object] | None = None
+    getter_b: Callable[[], int] | None = None
+    get_calls_b: list[Callable[[], int]] = field(default_factory=list)
+    remote_gathers: tuple[list[int], list[int]] = ((), ())
 
 
 class Master:
@@ -422,18 +416,27 @@ class Master:
         sizes = [(counts[t], BUFFER_DTYPES[t]) for t in TYPES]
         sizes += [(n_gather[t], BUFFER_DTYPES[t]) for t in TYPES]
         if self._pool is not None:
+            # Two value buffers: a step reads the outputs of the last one from one and
+            # writes its own to the other, so that every process gathers its inputs and
+            # the master records a row while the workers step (see _run_parallel).
+            sizes += [(counts[t], BUFFER_DTYPES[t]) for t in TYPES]
             arrays = self._pool.share(sizes)
         else:
             arrays = [np.zeros(n, dtype=dtype) for n, dtype in sizes]
-        self.values = dict(zip(TYPES, arrays[:len(TYPES)], strict=True))
-        self.inputs = dict(zip(TYPES, arrays[len(TYPES):], strict=True))
+        n = len(TYPES)
+        self.values = dict(zip(TYPES, arrays[:n], strict=True))
+        self.inputs = dict(zip(TYPES, arrays[n:2 * n], strict=True))
+        self._values_b = (dict(zip(TYPES, arrays[2 * n:], strict=True))
+                          if self._pool is not None else None)
 
     def _build_calls(self) -> None:
         self._ports: dict[str, _Port] = {}
         for name, slave in self.slaves.items():
             if name not in self.models:
                 continue
+            remote = getattr(slave, "pool", None) is not None
             gathers, setters, getters, input_views = [], [], [], []
+            gathers_b, getters_b, remote_gathers = [], [], ([], [])
             for kind, (mode, entries, start) in self._feeds[name].items():
                 vrs = [e[0] for e in entries]
                 n = len(entries)
@@ -441,27 +444,36 @@ class Master:
                     buffer = self.values[kind][start:start + n]
                 else:
                     buffer = self.inputs[kind][start:start + n]
-                    src = np.array([e[1] for e in entries], dtype=np.intp)
-                    gathers.append(partial(np.take, self.values[kind], src, out=buffer,
-                                           mode="clip"))
-                    factor = np.array([e[2] for e in entries])
-                    offset = np.array([e[3] for e in entries])
-                    if np.any(factor != 1.0) or np.any(offset != 0.0):
-                        gathers.append(partial(_affine, buffer, factor, offset))
-                    tables = [(i, e[4]) for i, e in enumerate(entries) if e[4]]
-                    if tables:
-                        gathers.append(partial(_remap, buffer, tables))
+                    identity = all(e[2] == 1.0 and e[3] == 0.0 for e in entries)
+                    tables = tuple((i, e[4]) for i, e in enumerate(entries) if e[4])
+                    spec = GatherSpec(tuple(e[1] for e in entries),
+                                      None if identity else tuple(e[2] for e in entries),
+                                      None if identity else tuple(e[3] for e in entries),
+                                      tables or None)
+                    gathers.append(gather_call(self.values[kind], buffer, spec))
+                    if remote:
+                        for handles, values in zip(remote_gathers, (self.values,
+                                                                    self._values_b),
+                                                   strict=True):
+                            handles.append(slave.gatherer(values[kind], buffer, spec))
+                    elif self._values_b is not None:
+                        gathers_b.append(gather_call(self._values_b[kind], buffer, spec))
                     input_views.append(buffer)
                 setters.append(slave.setter(kind, vrs, buffer))
             for kind, entries in self._reads[name].items():
                 slots = [e[1] for e in entries]
-                buffer = self.values[kind][slots[0]:slots[-1] + 1]
-                getters.append(slave.getter(kind, [e[0] for e in entries], buffer))
+                value_vrs = [e[0] for e in entries]
+                getters.append(slave.getter(kind, value_vrs,
+                                            self.values[kind][slots[0]:slots[-1] + 1]))
+                if self._values_b is not None:
+                    getters_b.append(slave.getter(
+                        kind, value_vrs, self._values_b[kind][slots[0]:slots[-1] + 1]))
             port = _Port(name, _sequence(gathers), _chain(setters), slave.stepper(),
-                         _chain(getters), input_views, setters, getters)
+                         _chain(getters), input_views, setters, getters,
+                         _sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers)
             self._ports[name] = port
             for call, function in ((port.setter, "fmi2Set*"), (port.stepper, "fmi2DoStep"),
-                                   (port.getter, "fmi2Get*")):
+                                   (port.getter, "fmi2Get*"), (port.getter_b, "fmi2Get*")):
                 if call is not None:
                     self._names[id(call)] = (name, function)
         self._record_plan()
@@ -475,9 +487,17 @@ class Master:
             indices[kind].append(slot)
         self._rec = {t: (np.array(positions[t], dtype=np.intp), np.array(indices[t], dtype=np.intp))
                      for t in TYPES if indices[t]}
-        if not indices["Integer"] and not indices["Boolean"]:
-            self._fill_row = partial(_fill_real, self.row, self.row[1:], self.values["Real"],
-                                     np.array(indices["Real"], dtype=np.intp))
+        self._fill_row = self._row_filler(self.values)
+        # With workers, the row of the values each of the two buffers holds.
+        self._fill_rows = (None if self._values_b is None else
+                           (self._fill_row, self._row_filler(self._values_b)))
+
+    def _row_filler(self, values: dict[str, np.ndarray]) -> Callable[[float], np.ndarray]:
+        """``fill(time)``: the recorded row (time first) from the value buffers ``values``."""
+        if set(self._rec) <= {"Real"}:
+            return partial(_fill_real, self.row, self.row[1:], values["Real"],
+                           self._rec["Real"][1] if self._rec else np.zeros(0, np.intp))
+        return partial(self._fill_from, values)
 
     # -- helpers ------------------------------------------------------------------------
 
@@ -510,11 +530,11 @@ class Master:
         if status is not None and status > 1:
             self._fail(component, function, status, time)
 
-    def _fill_row(self, time: float) -> np.ndarray:
+    def _fill_from(self, values: dict[str, np.ndarray], time: float) -> np.ndarray:
         row = self.row
         row[0] = time
         for kind, (positions, indices) in self._rec.items():
-            row[positions] = self.values[kind][indices]
+            row[positions] = values[kind][indices]
         return row
 
     def unconnected_inputs(self) -> list[VariableRef]:
@@ -637,20 +657,28 @@ class Master:
         if self._pool is None:
             self._time_calls()
             return
-        # Jacobi with workers: the master's own components, and per worker the handles
-        # of its calls in the order of the sequential step, with their names.
+        # Jacobi with workers: the master's own components, for a step reading the first
+        # value buffer (writing the second) and for one reading the second, each with the
+        # row of the buffer it reads; per worker the handles of its calls, gathers first,
+        # then in the order of the sequential step, and their names.
         remote = {n for n, s in self.slaves.items() if getattr(s, "pool", None) is not None}
         local = [p for p in ports if p.name not in remote]
-        self._jacobi = ([p.gather for p in ports if p.gather is not None],
-                        [p.setter for p in local if p.setter is not None],
-                        [p.stepper for p in local],
-                        [p.getter for p in local if p.getter is not None])
+        setters = [p.setter for p in local if p.setter is not None]
+        steppers = [p.stepper for p in local]
+        self._parallel_steps = [
+            ([p.gather for p in local if p.gather is not None], setters, steppers,
+             [p.getter_b for p in local if p.getter_b is not None], self._fill_rows[0]),
+            ([p.gather_b for p in local if p.gather_b is not None], setters, steppers,
+             [p.getter for p in local if p.getter is not None], self._fill_rows[1])]
         for worker in self._pool.workers:
             mine = [p for p in ports if p.name in worker.components]
             if not mine:
                 continue
-            plan = ([c.handle for p in mine for c in p.set_calls],
+            plan = ([h for p in mine for h in p.remote_gathers[0]],
+                    [h for p in mine for h in p.remote_gathers[1]],
+                    [c.handle for p in mine for c in p.set_calls],
                     [p.stepper.handle for p in mine],
+                    [c.handle for p in mine for c in p.get_calls_b],
                     [c.handle for p in mine for c in p.get_calls])
             names = ([(p.name, "fmi2Set*") for p in mine for _ in p.set_calls]
                      + [(p.name, "fmi2DoStep") for p in mine]
@@ -690,6 +718,13 @@ class Master:
                                timed(c, name), name)
                               for g, a, b, c, name in self._gauss_seidel]
         self._fill_row = timed(self._fill_row, "(orchestrator)")
+        if self._workers:
+            self._parallel_steps = [
+                ([timed(f, "(orchestrator)") for f in gathers],
+                 *([timed(f, self._names[id(f)][0]) for f in calls]
+                   for calls in (setters, steppers, getters)),
+                 timed(fill, "(orchestrator)"))
+                for gathers, setters, steppers, getters, fill in self._parallel_steps]
 
     def simulate(self, start_time: float, step_size: float, n_steps: int,
                  observers: Sequence[Observer] = (),
@@ -863,12 +898,12 @@ class Master:
 
     def _add_worker_timing(self) -> None:
         """The workers' call times, added per component (a dead worker's are lost)."""
-        for worker, _, names in self._workers:
+        for worker, _, _ in self._workers:
             try:
                 spent = worker.spent()
             except SimulationError:
                 continue
-            for (component, _), seconds in zip(names, spent, strict=True):
+            for component, seconds in spent.items():
                 self.timing[component] += seconds
 
     def _failure(self, kind: str, component: str, function: str, what, t: float,
@@ -883,62 +918,82 @@ class Master:
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
                       observe: list) -> list[tuple]:
         """Steps ``k0..k1`` of Jacobi with workers; the failures of the first step that
-        had any (see :meth:`_failure`), or an empty list."""
-        gathers, setters, steppers, getters = self._jacobi
+        had any (see :meth:`_failure`), or an empty list.
+
+        Step ``k`` reads the value buffer step ``k - 1`` wrote and writes the other one
+        (the first buffer for even ``k`` is the one initialization filled): once it is
+        posted, each process gathers its own inputs, and the master records row ``k``
+        (from the buffer the step reads, which nobody writes during it) while its
+        components and the workers' step. Row ``k0`` was recorded before; the row of
+        the last step done is recorded on the way out, whatever ends the loop.
+        """
         workers = self._workers
-        fill = self._fill_row
         names = self._names
-        for k in range(k0, k1):
-            t = t0 + k * h
-            for f in gathers:
-                f()
-            for worker, _, _ in workers:
-                worker.post(STEP, t, h)
-            failures = []
-            f = None
-            try:
-                for f in setters:
-                    status = f()
-                    if status > 1:
-                        failures.append(self._failure("status", *names[id(f)], status, t, h))
-                        break
-                else:
-                    for f in steppers:
-                        status = f(t, h, 1)
+        steps = self._parallel_steps
+        pending = None  # the row of the last step done, not recorded yet
+        try:
+            for k in range(k0, k1):
+                t = t0 + k * h
+                gathers, setters, steppers, getters, fill = steps[k & 1]
+                command = STEP_B if k & 1 else STEP
+                for worker, _, _ in workers:
+                    worker.post(command, t, h)
+                for f in gathers:
+                    f()
+                if pending is not None:
+                    pending = None
+                    row = fill(t)
+                    for f in observe:
+                        f(row)
+                failures = []
+                f = None
+                try:
+                    for f in setters:
+                        status = f()
                         if status > 1:
                             failures.append(self._failure("status", *names[id(f)], status,
                                                           t, h))
                             break
                     else:
-                        for f in getters:
-                            status = f()
+                        for f in steppers:
+                            status = f(t, h, 1)
                             if status > 1:
                                 failures.append(self._failure("status", *names[id(f)],
                                                               status, t, h))
                                 break
-            except Exception as exc:  # a Python slave raised inside its call
-                if id(f) not in names:
-                    raise
-                failures.append(self._failure("raised", *names[id(f)], exc, t, h))
-            for worker, _, worker_names in workers:
-                try:
-                    status, index = worker.wait()
-                except SimulationError as exc:
-                    failures.append((-1, -1, "died", exc))
-                    continue
-                if status:
-                    component, function = worker_names[index]
-                    if status == RAISED:
-                        failures.append(self._failure("remote-raised", component, function,
-                                                      worker, t, h))
-                    else:
-                        failures.append(self._failure("status", component, function,
-                                                      status, t, h))
-            if failures:
-                return failures
-            row = fill(t0 + (k + 1) * h)
-            for f in observe:
-                f(row)
+                        else:
+                            for f in getters:
+                                status = f()
+                                if status > 1:
+                                    failures.append(self._failure("status", *names[id(f)],
+                                                                  status, t, h))
+                                    break
+                except Exception as exc:  # a Python slave raised inside its call
+                    if id(f) not in names:
+                        raise
+                    failures.append(self._failure("raised", *names[id(f)], exc, t, h))
+                for worker, _, worker_names in workers:
+                    try:
+                        status, index = worker.wait()
+                    except SimulationError as exc:
+                        failures.append((-1, -1, "died", exc))
+                        continue
+                    if status:
+                        component, function = worker_names[index]
+                        if status == RAISED:
+                            failures.append(self._failure("remote-raised", component,
+                                                          function, worker, t, h))
+                        else:
+                            failures.append(self._failure("status", component, function,
+                                                          status, t, h))
+                if failures:
+                    return failures
+                pending = k + 1
+        finally:
+            if pending is not None:  # the buffer step pending - 1 wrote, read by no step
+                row = steps[pending & 1][4](t0 + pending * h)
+                for f in observe:
+                    f(row)
         return []
 
     def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list) -> None:

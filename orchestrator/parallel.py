@@ -14,14 +14,18 @@ How a worker is driven:
   request and one reply each over a socket (:class:`ProxySlave` implements the master's
   :class:`~orchestrator.master.Slave` protocol this way).
 - The master's value and input buffers live in one shared memory block that every
-  worker maps; a worker's ``fmi2Set*``/``fmi2Get*`` read and write it directly.
-- The stepping loop: the master gathers every input, writes ``t`` and ``h`` into a
+  worker maps; a worker's gathers, ``fmi2Set*`` and ``fmi2Get*`` read and write it
+  directly. There are two value buffers: step ``k`` reads the outputs step ``k - 1``
+  wrote into one and writes its own into the other, so no process waits for another
+  to copy values, and the master records the row of step ``k - 1`` while step ``k``
+  runs.
+- The stepping loop: the master writes ``t``, ``h`` and which buffer to read into a
   worker's control block and bumps its sequence number; the worker, spinning on that
-  number, runs its components' ``fmi2Set*``, ``fmi2DoStep``, ``fmi2Get*`` (the order of
-  the sequential Jacobi step) while the master runs its own, then writes its status
-  and the number back. A worker waiting for a step spins (yielding the CPU to other
-  processes after about 0.1 ms), so each process of the run keeps a core busy while
-  it runs.
+  number, gathers its components' inputs and runs their ``fmi2Set*``, ``fmi2DoStep``,
+  ``fmi2Get*`` (the order of the sequential Jacobi step) while the master does the same
+  for its own, then writes its status and the number back. A worker waiting for a step
+  spins (yielding the CPU to other processes after about 0.1 ms), so each process of
+  the run keeps a core busy while it runs.
 
 The results are those of the sequential Jacobi master to the bit: each component gets
 the same calls with the same values; only calls of different components overlap.
@@ -65,15 +69,18 @@ import numpy as np
 
 from orchestrator.build import _LIVE, BUFFER_DTYPES, FMI2_FATAL, FmuSlave, fmu_identity
 from orchestrator.errors import SimulationError, SspError
+from orchestrator.transfer import gather_call
 
 __all__ = ["WorkerPool", "ProxySlave", "RemoteCall", "WorkerError", "PlacementError", "place",
-           "balance", "format_timing", "worker_main", "STEP", "RAISED"]
+           "balance", "format_timing", "worker_main", "STEP", "STEP_B", "RAISED"]
 
 # Control block of one worker: int64 slots, then float64 slots.
 _SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
 _T, _H = 6, 7
 _CONTROL_BYTES = 64
-STEP, _LEAVE = 1, 2
+#: Commands: a step reading the first value buffer (writing the second), leave the
+#: stepping loop, a step reading the second buffer (see Master._run_parallel).
+STEP, _LEAVE, STEP_B = 1, 2, 3
 #: Status slot value of a step whose call raised (:meth:`_Worker.raised` gives it).
 RAISED = -1
 #: Spins before a waiting process starts yielding the CPU, and between liveness checks.
@@ -347,7 +354,7 @@ class _Worker:
     # -- stepping -----------------------------------------------------------------------
     def post(self, command: int, t: float = 0.0, h: float = 0.0) -> None:
         """Start a step (or leave the stepping loop) in the worker."""
-        if command == STEP:
+        if command in (STEP, STEP_B):
             self.last_t = t
         self.last_command = command
         self.floats[_T] = t
@@ -388,9 +395,13 @@ class _Worker:
         """``(exception type, message)`` of the last step that raised (after :meth:`leave`)."""
         return self.request("raised")
 
-    def enter(self, plan: tuple[list[int], list[int], list[int]], timing: bool = False) -> None:
+    def enter(self, plan: tuple[list[int], ...], timing: bool = False) -> None:
         """Hand the worker its step plan and start its stepping loop (``timing``: with a
-        timer around each call; :meth:`spent` reads them after :meth:`leave`)."""
+        timer around each call; :meth:`spent` reads them after :meth:`leave`).
+
+        ``plan``: the handles of its gathers from the first and from the second value
+        buffer, of its setters, its steppers, and its getters into the second and into
+        the first buffer (see :meth:`_WorkerState.step_loop`)."""
         self.collect()
         self.hot = True  # from the send on the worker is (or will be) in its loop
         try:
@@ -400,8 +411,9 @@ class _Worker:
             raise
         self.collect()
 
-    def spent(self) -> list[float]:
-        """Seconds in each call of the last plan (in plan order), with ``timing``."""
+    def spent(self) -> dict[str, float]:
+        """Seconds in the calls of the last plan per component (its gathers included),
+        with ``timing``."""
         return self.request("timing")
 
     def leave(self, timeout: float | None = None) -> None:
@@ -632,6 +644,13 @@ class ProxySlave:
     def stepper(self) -> RemoteCall:
         return RemoteCall(self.worker, self.worker.request("stepper", self.name))
 
+    def gatherer(self, values: np.ndarray, buffer: np.ndarray, spec) -> int:
+        """The handle of a gather into this component's input ``buffer`` from ``values``
+        (both in the shared block) by ``spec``, run by the worker in its stepping loop."""
+        return self.worker.request("gather", self.name, values.dtype.str,
+                                   self.pool.offset_of(values), len(values),
+                                   self.pool.offset_of(buffer), len(buffer), spec)
+
     def _release(self, op: str) -> None:
         if self._freed:
             return
@@ -712,6 +731,7 @@ class _WorkerState:
         self.calls: list[Callable] = []
         self.shared: mmap.mmap | None = None
         self.spent: list[float] = []
+        self.spent_handles: tuple[int, ...] = ()
         self.owners: list[str] = []
         self.fatal: set = set()
         self.raised: tuple[str, str] = ("", "")
@@ -773,12 +793,21 @@ class _WorkerState:
                     self.calls.append(self.slaves[args[0]].stepper())
                     self.owners.append(args[0])
                     reply = ("ok", len(self.calls) - 1)
+                elif op == "gather":
+                    name, dtype, values_at, n_values, buffer_at, n, spec = args
+                    values = np.frombuffer(self.shared, dtype=dtype, count=n_values,
+                                           offset=values_at)
+                    buffer = np.frombuffer(self.shared, dtype=dtype, count=n,
+                                           offset=buffer_at)
+                    self.calls.append(gather_call(values, buffer, spec))
+                    self.owners.append(name)
+                    reply = ("ok", len(self.calls) - 1)
                 elif op == "call":
                     handle, call_args = args
                     reply = ("ok", self._status(self.owners[handle],
                                                 self.calls[handle](*call_args)))
                 elif op == "timing":
-                    reply = ("ok", self.spent)
+                    reply = ("ok", self.spent_by_owner())
                 elif op == "raised":
                     reply = ("ok", self.raised)
                 elif op == "messages":
@@ -802,22 +831,36 @@ class _WorkerState:
                 reply = ("error", (type(exc).__name__, str(exc)))
             self.conn.send(reply)
 
-    def step_loop(self, set_handles: list[int], step_handles: list[int],
-                  get_handles: list[int], seq: int, timing: bool = False) -> bool:
+    def step_loop(self, gathers_a: list[int], gathers_b: list[int], set_handles: list[int],
+                  step_handles: list[int], getters_b: list[int], getters_a: list[int],
+                  seq: int, timing: bool = False) -> bool:
         """Run posted steps until told to leave (True) or the master is gone (False).
 
+        A ``STEP`` reads the first value buffer (``gathers_a``) and writes the second
+        (``getters_b``), a ``STEP_B`` the other way round; the setters and steppers are
+        the same. A failed call's index counts the setters, steppers and getters only.
         ``seq`` is the master's sequence number before its first post: the master may
         post before this loop starts looking. ``timing``: :attr:`spent` accumulates the
-        seconds of each call, in plan order."""
-        handles = (*set_handles, *step_handles, *get_handles)
+        seconds of each call."""
+        handles = (*gathers_a, *gathers_b, *set_handles, *step_handles, *getters_b,
+                   *getters_a)
+        self.spent_handles = handles
+        self.spent = [0.0] * len(handles)
         calls = [self.calls[i] for i in handles]
-        self.spent = [0.0] * len(calls)
         if timing:
             calls = [self._timed(call, k) for k, call in enumerate(calls)]
-        n_set, n_step = len(set_handles), len(step_handles)
-        setters = calls[:n_set]
-        steppers = calls[n_set:n_set + n_step]
-        getters = calls[n_set + n_step:]
+        n_a, n_b, n_set, n_step = (len(gathers_a), len(gathers_b), len(set_handles),
+                                   len(step_handles))
+        at = n_a + n_b
+        gathers = (calls[:n_a], calls[n_a:at])
+        setters = calls[at:at + n_set]
+        steppers = calls[at + n_set:at + n_set + n_step]
+        n_get = len(getters_a)
+        getters = (calls[at + n_set + n_step:at + n_set + n_step + n_get],
+                   calls[at + n_set + n_step + n_get:])
+        # The handle of each setter, stepper and getter (of a STEP; a STEP_B's getters
+        # belong to the same components), by the index a failure reports.
+        indexed = (*set_handles, *step_handles, *getters_b)
         ints, floats, parent = self.ints, self.floats, self.parent
         while True:
             spins = 0
@@ -828,14 +871,18 @@ class _WorkerState:
                     if spins % _SPINS_PER_CHECK == 0 and os.getppid() != parent:
                         return False
             seq = ints[_SEQ]
-            if ints[_CMD] == _LEAVE:
+            command = ints[_CMD]
+            if command == _LEAVE:
                 ints[_STATUS] = 0
                 ints[_DONE] = seq
                 return True
             t, h = floats[_T], floats[_H]
+            second = command == STEP_B
             index = 0
             status = 0
             try:
+                for f in gathers[second]:
+                    f()
                 for f in setters:
                     status = f()
                     if status > 1:
@@ -848,7 +895,7 @@ class _WorkerState:
                             break
                         index += 1
                     else:
-                        for f in getters:
+                        for f in getters[second]:
                             status = f()
                             if status > 1:
                                 break
@@ -858,10 +905,18 @@ class _WorkerState:
             except Exception as exc:  # a call raised: the master asks for it after
                 status, self.raised = RAISED, (type(exc).__name__, str(exc))
             if status == FMI2_FATAL:
-                self._status(self.owners[handles[index]], status)
+                self._status(self.owners[indexed[index]], status)
             ints[_INDEX] = index
             ints[_STATUS] = status if status > 1 or status == RAISED else 0
             ints[_DONE] = seq
+
+    def spent_by_owner(self) -> dict[str, float]:
+        """:attr:`spent` of the last stepping loop, summed per component."""
+        out: dict[str, float] = {}
+        for handle, seconds in zip(self.spent_handles, self.spent, strict=True):
+            name = self.owners[handle]
+            out[name] = out.get(name, 0.0) + seconds
+        return out
 
     def _timed(self, call: Callable, k: int) -> Callable:
         spent = self.spent

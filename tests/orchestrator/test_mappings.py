@@ -53,6 +53,20 @@ def test_an_integer_map_replaces_the_values_it_has(tmp_path, test_fmus, c_fmu, a
     np.testing.assert_array_equal(result["t.i_out"], seen)
 
 
+@pytest.mark.parametrize("placement", [{"c": 0, "t": 1}, {"c": 1, "t": 0}])
+def test_maps_into_and_out_of_a_worker_give_the_one_process_values(tmp_path, test_fmus,
+                                                                    c_fmu, placement):
+    # The worker gathers its component's inputs itself: the maps apply there too.
+    ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
+        w.connection("c.count", "t.i_in", w.value_map("Integer", [(1, 10), (3, -3)])),
+        w.connection("c.b_out", "t.b_in", w.value_map("Boolean", [(False, True)]))]})
+    expected = run(ssp)
+    result = run(ssp, jobs=2, placement=placement)
+    assert (expected["t.b_out"] == 1).all()
+    for name in expected.dtype.names:
+        np.testing.assert_array_equal(result[name], expected[name], err_msg=name)
+
+
 def test_maps_compose_along_a_chain_through_a_subsystem(tmp_path, test_fmus, c_fmu):
     # 1 -> 10 on the way into the subsystem, 10 -> 100 and 2 -> 20 inside it. (The map
     # of the outer hop was once silently ignored.)

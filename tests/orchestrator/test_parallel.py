@@ -85,14 +85,16 @@ def test_place_names_every_bad_entry():
         parallel.place(["a"], 0)
 
 
-@pytest.mark.parametrize("jobs, placement", [(2, None), (3, None), (2, {"i2": 0, "g1": 0}),
-                                             (3, {"src": 2, "i1": 2})])
+@pytest.mark.parametrize("jobs, placement, h", [
+    (2, None, 0.01), (3, None, 0.01), (2, {"i2": 0, "g1": 0}, 0.01),
+    (3, {"src": 2, "i1": 2}, 0.01),
+    (2, None, 0.0013)])  # 1539 steps: chunks of 7, rows recorded inside and at the ends
 def test_results_equal_the_sequential_run_to_the_bit(tmp_path, test_fmus, workers, jobs,
-                                                     placement):
+                                                     placement, h):
     ssp = chain(tmp_path, test_fmus)
-    expected = run(ssp, step_size=0.01)
+    expected = run(ssp, step_size=h)
     out = tmp_path / "parallel.csv"
-    result = run(ssp, step_size=0.01, jobs=jobs, placement=placement, output=out)
+    result = run(ssp, step_size=h, jobs=jobs, placement=placement, output=out)
     assert result.dtype.names == expected.dtype.names
     for name in expected.dtype.names:
         assert np.array_equal(result[name], expected[name]), name

@@ -1,0 +1,63 @@
+"""The gather of a component's inputs from the value buffer (master and worker processes).
+
+A connection's value goes from its source's slot in the value buffer of its type to the
+destination's slot in the input buffer: ``np.take`` of the source slots, then the
+connection's linear transformation (``factor * value + offset``, SSP
+LinearTransformation and unit conversion) and its value map (SSP MappingTransformation),
+where it has them. The master builds these for its own components; with workers
+(:mod:`orchestrator.parallel`) each worker builds those of its components from the same
+:class:`GatherSpec`, on its view of the shared buffers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["GatherSpec", "gather_call"]
+
+
+class GatherSpec(NamedTuple):
+    """What one gather copies: source slots, and the transformation of each connection.
+
+    ``factor``/``offset`` are None when every connection is the identity, ``tables``
+    (``(input index, {value: value})``) None when none is mapped.
+    """
+
+    src: tuple[int, ...]
+    factor: tuple[float, ...] | None
+    offset: tuple[float, ...] | None
+    tables: tuple[tuple[int, dict[int, int]], ...] | None
+
+
+def gather_call(values: np.ndarray, out: np.ndarray, spec: GatherSpec) -> Callable[[], None]:
+    """A call filling ``out`` (the inputs) from ``values`` (the value buffer) by ``spec``."""
+    calls = [partial(np.take, values, np.array(spec.src, dtype=np.intp), out=out, mode="clip")]
+    if spec.factor is not None:
+        calls.append(partial(_affine, out, np.array(spec.factor), np.array(spec.offset)))
+    if spec.tables:
+        calls.append(partial(_remap, out, list(spec.tables)))
+    if len(calls) == 1:
+        return calls[0]
+
+    def each() -> None:
+        for call in calls:
+            call()
+
+    return each
+
+
+def _affine(buffer: np.ndarray, factor: np.ndarray, offset: np.ndarray) -> None:
+    np.multiply(buffer, factor, out=buffer)
+    np.add(buffer, offset, out=buffer)
+
+
+def _remap(buffer: np.ndarray, tables: list[tuple[int, dict[int, int]]]) -> None:
+    """Apply the value maps of mapped connections (SSP MappingTransformations) in place:
+    ``buffer[i]`` becomes ``table[buffer[i]]`` where the table has that value."""
+    for i, table in tables:
+        value = int(buffer[i])
+        buffer[i] = table.get(value, value)
