@@ -57,7 +57,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from time import perf_counter
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -250,7 +250,18 @@ class _Port:
     gather_b: Callable[[], object] | None = None
     getter_b: Callable[[], int] | None = None
     get_calls_b: list[Callable[[], int]] = field(default_factory=list)
-    remote_gathers: tuple[list[int], list[int]] = ((), ())
+    remote_gathers: tuple[list[int], list[int]] = field(default_factory=lambda: ([], []))
+
+
+class _ParallelStep(NamedTuple):
+    """The master's side of a Jacobi step with workers, reading one of the two value
+    buffers: its own components' calls and the row of the buffer the step reads."""
+
+    gathers: list[Callable[[], object]]
+    setters: list[Callable[[], int]]
+    steppers: list[Callable[[float, float, int], int]]
+    getters: list[Callable[[], int]]
+    fill: Callable[[float], np.ndarray]
 
 
 class Master:
@@ -274,9 +285,9 @@ class Master:
     timing : bool
         Measure the time of every FMI call of the stepping loop (a timer around each
         costs some 0.2 us): :attr:`timing` then holds, after :meth:`simulate`, the
-        seconds spent in each component's calls, in the orchestrator's own transfers
-        (gathers, recorded rows, observers: ``"(orchestrator)"``) and the whole
-        stepping time (``"(stepping)"``).
+        seconds spent in each component's calls and in the gathers of its inputs, in
+        the orchestrator's own work (recorded rows, observers: ``"(orchestrator)"``)
+        and the whole stepping time (``"(stepping)"``).
 
     Raises
     ------
@@ -329,8 +340,9 @@ class Master:
         self.recorded = select_variables(self.models, record)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.recorded]
         self._looped = looped
-        # With workers every input is gathered: a worker's fmi2Set* must not read the
-        # values the master's fmi2Get* of the same step overwrite, and vice versa.
+        # With workers every input is gathered: a step reads the value buffer the last
+        # one wrote and writes the other (see _run_parallel), so an fmi2Set* cannot read
+        # the value buffer in place.
         self._layout(no_alias=set(self.models) if self._pool is not None else looped)
         self._state = {name: "instantiated" for name in self.slaves}
         self._names: dict[int, tuple[str, str]] = {}
@@ -431,6 +443,7 @@ class Master:
 
     def _build_calls(self) -> None:
         self._ports: dict[str, _Port] = {}
+        self._gather_names: dict[int, str] = {}  # a gather's component, for timing
         for name, slave in self.slaves.items():
             if name not in self.models:
                 continue
@@ -472,6 +485,9 @@ class Master:
                          _chain(getters), input_views, setters, getters,
                          _sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers)
             self._ports[name] = port
+            for gather in (port.gather, port.gather_b):
+                if gather is not None:
+                    self._gather_names[id(gather)] = name
             for call, function in ((port.setter, "fmi2Set*"), (port.stepper, "fmi2DoStep"),
                                    (port.getter, "fmi2Get*"), (port.getter_b, "fmi2Get*")):
                 if call is not None:
@@ -666,10 +682,12 @@ class Master:
         setters = [p.setter for p in local if p.setter is not None]
         steppers = [p.stepper for p in local]
         self._parallel_steps = [
-            ([p.gather for p in local if p.gather is not None], setters, steppers,
-             [p.getter_b for p in local if p.getter_b is not None], self._fill_rows[0]),
-            ([p.gather_b for p in local if p.gather_b is not None], setters, steppers,
-             [p.getter for p in local if p.getter is not None], self._fill_rows[1])]
+            _ParallelStep([p.gather for p in local if p.gather is not None], setters,
+                          steppers, [p.getter_b for p in local if p.getter_b is not None],
+                          self._fill_rows[0]),
+            _ParallelStep([p.gather_b for p in local if p.gather_b is not None], setters,
+                          steppers, [p.getter for p in local if p.getter is not None],
+                          self._fill_rows[1])]
         for worker in self._pool.workers:
             mine = [p for p in ports if p.name in worker.components]
             if not mine:
@@ -710,21 +728,22 @@ class Master:
             return run
 
         self._keep_timers: list[Callable] = []
+        gather_names = self._gather_names
         gathers, setters, steppers, getters = self._jacobi
-        self._jacobi = ([timed(f, "(orchestrator)") for f in gathers],
+        self._jacobi = ([timed(f, gather_names[id(f)]) for f in gathers],
                         *([timed(f, self._names[id(f)][0]) for f in calls]
                           for calls in (setters, steppers, getters)))
-        self._gauss_seidel = [(timed(g, "(orchestrator)"), timed(a, name), timed(b, name),
+        self._gauss_seidel = [(timed(g, name), timed(a, name), timed(b, name),
                                timed(c, name), name)
                               for g, a, b, c, name in self._gauss_seidel]
         self._fill_row = timed(self._fill_row, "(orchestrator)")
         if self._workers:
             self._parallel_steps = [
-                ([timed(f, "(orchestrator)") for f in gathers],
-                 *([timed(f, self._names[id(f)][0]) for f in calls]
-                   for calls in (setters, steppers, getters)),
-                 timed(fill, "(orchestrator)"))
-                for gathers, setters, steppers, getters, fill in self._parallel_steps]
+                _ParallelStep([timed(f, gather_names[id(f)]) for f in step.gathers],
+                              *([timed(f, self._names[id(f)][0]) for f in calls]
+                                for calls in (step.setters, step.steppers, step.getters)),
+                              timed(step.fill, "(orchestrator)"))
+                for step in self._parallel_steps]
 
     def simulate(self, start_time: float, step_size: float, n_steps: int,
                  observers: Sequence[Observer] = (),
@@ -847,6 +866,7 @@ class Master:
         a failure is reported after they left it (its FMU log is read from them)."""
         failures: list[tuple] = []
         entered = []
+        self._steps_run = 0  # steps done in this call (which value buffer is current)
         try:
             for worker, plan, _ in self._workers:
                 entered.append(worker)
@@ -866,25 +886,33 @@ class Master:
             cut = sys.exc_info()[0]
             timeout = 0.5 if cut is not None and issubclass(cut, KeyboardInterrupt) else \
                 _TEARDOWN_TIMEOUT
-            for worker in entered:
+            for worker, _, names in self._workers:
+                if worker not in entered:
+                    continue
                 try:
-                    worker.leave(timeout)
+                    # A step an exception cut (an observer raised, Ctrl-C) ran on in
+                    # the worker: its failure is marked, though not reported.
+                    status, index = worker.leave(timeout)
                 except SimulationError as exc:
+                    for name in exc.components:
+                        self._state[name] = "failed"
                     failures.append((-1, -1, "died", exc))
+                    continue
+                if status:
+                    component, function = names[index]
+                    self._failure("remote-raised" if status == RAISED else "status",
+                                  component, function, status, t0, h)
+            if self._values_b is not None and self._steps_run & 1:
+                # The values of the last step done are in the second buffer: the first
+                # is the one the Master's values (and a next simulate) stand for.
+                for kind, values in self.values.items():
+                    values[:] = self._values_b[kind]
             if self.timing is not None:
                 self._add_worker_timing()
         if not failures:
             return
-        # Every component that failed in this step is marked (an fmi2Fatal instance is
-        # never freed); the one reported is the first in the sequential step's order.
-        for *_, kind, detail in failures:
-            if kind == "died":
-                for name in detail.components:
-                    self._state[name] = "failed"
-            else:
-                component, _, status, _ = detail
-                self._state[component] = ("fatal" if kind == "status" and status == FMI2_FATAL
-                                          else "failed")
+        # Every component that failed in this step is marked (_failure); the one
+        # reported is the first in the sequential step's order.
         *_, kind, detail = min(failures, key=lambda f: (f[0], f[1]))
         if kind == "died":
             raise detail
@@ -912,6 +940,9 @@ class Master:
         then component order; a get's status is at ``t + h``."""
         phase = _PHASES[function]
         late = phase == 2 and kind == "status"  # as _run_jacobi: a raise is reported at t
+        # Marked at once (an fmi2Fatal instance is never freed), whatever ends the run.
+        self._state[component] = ("fatal" if kind == "status" and what == FMI2_FATAL
+                                  else "failed")
         return (phase, self._order[component], kind,
                 (component, function, what, t + h if late else t))
 
@@ -941,8 +972,8 @@ class Master:
                 for f in gathers:
                     f()
                 if pending is not None:
-                    pending = None
                     row = fill(t)
+                    pending = None
                     for f in observe:
                         f(row)
                 failures = []
@@ -976,6 +1007,8 @@ class Master:
                     try:
                         status, index = worker.wait()
                     except SimulationError as exc:
+                        for name in exc.components:
+                            self._state[name] = "failed"
                         failures.append((-1, -1, "died", exc))
                         continue
                     if status:
@@ -989,9 +1022,10 @@ class Master:
                 if failures:
                     return failures
                 pending = k + 1
+                self._steps_run += 1
         finally:
             if pending is not None:  # the buffer step pending - 1 wrote, read by no step
-                row = steps[pending & 1][4](t0 + pending * h)
+                row = steps[pending & 1].fill(t0 + pending * h)
                 for f in observe:
                     f(row)
         return []

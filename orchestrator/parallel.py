@@ -17,8 +17,8 @@ How a worker is driven:
   worker maps; a worker's gathers, ``fmi2Set*`` and ``fmi2Get*`` read and write it
   directly. There are two value buffers: step ``k`` reads the outputs step ``k - 1``
   wrote into one and writes its own into the other, so no process waits for another
-  to copy values, and the master records the row of step ``k - 1`` while step ``k``
-  runs.
+  to copy values, and the master records row ``k`` (the outputs of step ``k - 1``)
+  while step ``k`` runs.
 - The stepping loop: the master writes ``t``, ``h`` and which buffer to read into a
   worker's control block and bumps its sequence number; the worker, spinning on that
   number, gathers its components' inputs and runs their ``fmi2Set*``, ``fmi2DoStep``,
@@ -44,7 +44,9 @@ worker whose master dies ends too: on Linux the kernel kills it at once
 and exits when its stepping loop or its socket notices.
 
 POSIX on x86-64 only: file descriptors are passed to the workers, and the control
-block's handshake relies on x86-64 keeping stores in order (refused elsewhere).
+block's handshake relies on x86-64 keeping stores in order and making them visible to
+every core in that order (a worker reads, after the master's post, the outputs another
+worker wrote before answering the step before; refused elsewhere).
 """
 
 from __future__ import annotations
@@ -148,14 +150,14 @@ def format_timing(timing: Mapping, jobs: int) -> str:
     per_step = {name: 1e6 * seconds[name] / steps for name in process}
     own = 1e6 * seconds["(orchestrator)"] / steps
     lines = [f"timing: {steps} steps, stepping {seconds['(stepping)']:.3f} s = "
-             f"{1e6 * seconds['(stepping)'] / steps:.1f} us per step; us per step inside "
-             "each component's FMI calls:"]
+             f"{1e6 * seconds['(stepping)'] / steps:.1f} us per step; us per step in "
+             "each component's FMI calls and input gathers:"]
     for k in sorted(set(process.values())):
         mine = [n for n in process if process[n] == k]
         total = sum(per_step[n] for n in mine) + (own if k == 0 else 0.0)
         lines.append(f"  process {k}: {total:.1f}")
         if k == 0:
-            lines.append(f"    {'(orchestrator: transfers, rows)':34s} {own:8.1f}")
+            lines.append(f"    {'(orchestrator: rows, observers)':34s} {own:8.1f}")
         for name in sorted(mine, key=lambda n: -per_step[n]):
             lines.append(f"    {name:34s} {per_step[name]:8.1f}")
     target = jobs if jobs > 1 else 2
@@ -416,20 +418,26 @@ class _Worker:
         with ``timing``."""
         return self.request("timing")
 
-    def leave(self, timeout: float | None = None) -> None:
+    def leave(self, timeout: float | None = None) -> tuple[int, int]:
         """End the worker's stepping loop (it answers requests again): first wait for a
-        step still outstanding, then post the leave command and wait for it."""
+        step still outstanding, then post the leave command and wait for it.
+
+        Returns the ``(status, index)`` of :meth:`wait` for the step that was still
+        outstanding (an exception cut the master's loop), ``(0, 0)`` when none was."""
+        outcome = (0, 0)
         if not self.hot or self.dead is not None:
             self.hot = False
-            return
+            return outcome
         if self.outstanding:
-            self.wait(timeout)
             if self.last_command == _LEAVE:  # an earlier leave was cut after its post
+                self.wait(timeout)
                 self.hot = False
-                return
+                return outcome
+            outcome = self.wait(timeout)
         self.post(_LEAVE)
         self.wait(timeout)
         self.hot = False
+        return outcome
 
     def close(self) -> None:
         """Ask the worker to exit (it frees its FMUs); kill it when it cannot be asked
@@ -838,7 +846,8 @@ class _WorkerState:
 
         A ``STEP`` reads the first value buffer (``gathers_a``) and writes the second
         (``getters_b``), a ``STEP_B`` the other way round; the setters and steppers are
-        the same. A failed call's index counts the setters, steppers and getters only.
+        the same. A failed call's index counts the setters, steppers and getters only
+        (the gathers, ``np.take`` and arithmetic on the buffers, do not fail).
         ``seq`` is the master's sequence number before its first post: the master may
         post before this loop starts looking. ``timing``: :attr:`spent` accumulates the
         seconds of each call."""
@@ -855,7 +864,7 @@ class _WorkerState:
         gathers = (calls[:n_a], calls[n_a:at])
         setters = calls[at:at + n_set]
         steppers = calls[at + n_set:at + n_set + n_step]
-        n_get = len(getters_a)
+        n_get = len(getters_b)
         getters = (calls[at + n_set + n_step:at + n_set + n_step + n_get],
                    calls[at + n_set + n_step + n_get:])
         # The handle of each setter, stepper and getter (of a STEP; a STEP_B's getters

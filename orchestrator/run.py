@@ -233,9 +233,10 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         dealt out in order (:func:`orchestrator.parallel.place`).
     timing : dict, optional
         Filled (also when the run fails) with ``seconds``: the stepping loop's seconds
-        inside each component's FMI calls, ``"(orchestrator)"`` (its gathers, rows and
-        observers) and ``"(stepping)"`` (the whole loop); ``steps``: the steps done;
-        ``process``: where each component ran. A timer around every call costs some 0.2 us each.
+        inside each component's FMI calls and the gathers of its inputs,
+        ``"(orchestrator)"`` (rows and observers) and ``"(stepping)"`` (the whole loop);
+        ``steps``: the steps done; ``process``: where each component ran. A timer around
+        every call costs some 0.2 us each.
         :func:`orchestrator.parallel.format_timing` prints it.
 
     Returns

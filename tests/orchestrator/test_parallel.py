@@ -20,9 +20,9 @@ import sspwriter as w
 from test_run import IN, OUT, package
 
 from orchestrator import build, parallel
-from orchestrator.errors import Interrupted, SimulationError
-from orchestrator.master import clear_stop_request, request_stop
-from orchestrator.record import read_csv
+from orchestrator.errors import Interrupted, SimulationError, SspError
+from orchestrator.master import Master, clear_stop_request, request_stop
+from orchestrator.record import MemoryObserver, read_csv
 from orchestrator.run import run
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="workers need POSIX")
@@ -116,15 +116,16 @@ def fail_package(tmp_path, test_fmus, mode):
     return package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("f.y", "i.u")])
 
 
-@pytest.mark.parametrize("mode, status", [(0, "fmi2Discard"), (1, "fmi2Fatal")])
+@pytest.mark.parametrize("mode, status, h", [(0, "fmi2Discard", 0.1), (1, "fmi2Fatal", 0.1),
+                                             (0, "fmi2Discard", 0.001)])  # chunks of 5
 def test_failure_in_a_worker_is_reported_like_in_the_master(tmp_path, test_fmus, workers,
-                                                            mode, status):
+                                                            mode, status, h):
     ssp = fail_package(tmp_path, test_fmus, mode)
     with pytest.raises(SimulationError) as sequential:
-        run(ssp, step_size=0.1, output=tmp_path / "seq.csv")
+        run(ssp, step_size=h, output=tmp_path / "seq.csv")
     out = tmp_path / "par.csv"
     with pytest.raises(SimulationError) as err:
-        run(ssp, step_size=0.1, output=out, jobs=2, placement={"f": 1, "src": 0, "i": 0})
+        run(ssp, step_size=h, output=out, jobs=2, placement={"f": 1, "src": 0, "i": 0})
     assert str(err.value) == str(sequential.value)
     assert str(err.value).startswith(f"component 'f': fmi2DoStep returned {status} at "
                                      "t = 0.5 s\nFMU log:")
@@ -132,7 +133,57 @@ def test_failure_in_a_worker_is_reported_like_in_the_master(tmp_path, test_fmus,
     assert (err.value.component, err.value.time) == ("f", pytest.approx(0.5))
     rows = read_csv(out)
     np.testing.assert_array_equal(rows["time"], read_csv(tmp_path / "seq.csv")["time"])
-    np.testing.assert_allclose(rows["src.y"], [0.1 * k for k in range(6)], atol=1e-15)
+    n = round(0.5 / h) + 1  # the rows up to the step that failed
+    np.testing.assert_allclose(rows["src.y"], [h * k for k in range(n)], atol=1e-12)
+    assert_all_ended(workers)
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_an_observer_that_raises_during_a_failing_worker_step(tmp_path, test_fmus, workers,
+                                                              monkeypatch, mode):
+    # The row of step k-1 is recorded while step k runs: when its observer raises and
+    # step k fails in the worker, the run reports the observer's error (as with one
+    # process, where step k never runs) and the failed instance gets no fmi2Terminate.
+    ssp = fail_package(tmp_path, test_fmus, mode)
+    h = 0.0007  # chunks of 7 steps; f fails in step 715 (t = 0.5005 s), inside a chunk
+    original = MemoryObserver.observe
+
+    def observe(self, row):
+        if row[0] >= 0.5:  # row 715, recorded while step 715 runs
+            raise SspError("writing the results failed (simulated)")
+        original(self, row)
+    monkeypatch.setattr(MemoryObserver, "observe", observe)
+    terminated = []
+    real_terminate = parallel.ProxySlave.terminate
+    monkeypatch.setattr(parallel.ProxySlave, "terminate",
+                        lambda self: terminated.append(self.name) or real_terminate(self))
+    with pytest.raises(SspError, match="simulated"):
+        run(ssp, step_size=h, jobs=2, placement={"f": 1, "src": 0, "i": 0})
+    assert terminated == []  # f failed in the step the error cut; no other is in a worker
+    assert_all_ended(workers)
+
+
+def test_simulate_in_two_calls_continues_from_the_last_values(tmp_path, test_fmus, workers,
+                                                              monkeypatch):
+    # After an odd number of steps the last values are in the second value buffer: a
+    # second simulate() must start from them, as with one process.
+    ssp = chain(tmp_path, test_fmus)
+    rows = {}
+    original = Master.simulate
+
+    def in_two(key):
+        def simulate(self, t0, h, n, observers=(), progress=None):
+            original(self, t0, h, 3)  # three steps, their rows dropped
+            rows[key] = self.values["Real"].copy()
+            return original(self, t0 + 3 * h, h, n - 3, observers, progress)
+        return simulate
+    monkeypatch.setattr(Master, "simulate", in_two("one"))
+    expected = run(ssp, step_size=0.01)
+    monkeypatch.setattr(Master, "simulate", in_two("two"))
+    result = run(ssp, step_size=0.01, jobs=2)
+    np.testing.assert_array_equal(rows["two"], rows["one"])
+    for name in expected.dtype.names:
+        np.testing.assert_array_equal(result[name], expected[name], err_msg=name)
     assert_all_ended(workers)
 
 
@@ -323,7 +374,7 @@ def test_timing_accounts_for_the_stepping_time(tmp_path, test_fmus, workers, job
                  "--timing", "--jobs", str(jobs)]) == 0
     err = capsys.readouterr().err
     assert "timing: 200 steps, stepping" in err and "process 0:" in err
-    assert "(orchestrator: transfers, rows)" in err
+    assert "(orchestrator: rows, observers)" in err
     assert "balanced for --jobs 2: --place src=" in err
 
 
