@@ -32,8 +32,11 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   itself (interpreter start and imports included). In memory, with the CSV and on the
   command line also in two processes (``jobs=2``, the placement
   :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`; in memory also the placement the
-  orchestrator deals out by itself). The repeats are the outer loop, so that every mode
-  meets the same machine load. ``--whole-run-only`` prints just that.
+  orchestrator deals out by itself). A run in two processes takes the worker process
+  the run before left idle (:meth:`orchestrator.parallel.WorkerPool.take`), as a
+  second run of a session does; "worker started by the run" closes it first, as the
+  first run of a session. The repeats are the outer loop, so that every mode meets the
+  same machine load. ``--whole-run-only`` prints just that.
 
 * where a step goes (``--floor-only`` prints just that): the default run with the real
   FMUs and with their no-op twins (:func:`noop_twin`: the same FMUs, modelDescriptions
@@ -288,6 +291,13 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
     from orchestrator.run import run
 
     @contextlib.contextmanager
+    def fresh_workers():
+        from orchestrator.parallel import close_idle_pools
+
+        close_idle_pools()  # the run starts its worker processes itself
+        yield
+
+    @contextlib.contextmanager
     def inline_csv():
         saved = record.PROCESS_MIN_VALUES
         record.PROCESS_MIN_VALUES = 1 << 62  # never reached: the in-process writer
@@ -299,12 +309,14 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
     n = round(stop / STEP_SIZE)
     lines = [f"whole run of {PROFILED} ({stop:g} s at {STEP_SIZE * 1e3:g} ms, {n} steps, "
              f"Jacobi), best of {repeats}:",
-             f"  {'mode':42s} {'wall s':>7s} {'cpu s':>7s} {'RTF':>6s} {'us/step':>8s}"]
+             f"  {'mode':50s} {'wall s':>7s} {'cpu s':>7s} {'RTF':>6s} {'us/step':>8s}"]
     with tempfile.TemporaryDirectory(prefix="bench_whole_run_") as tmp:
         csv = Path(tmp) / "results.csv"
         two = dict(jobs=2, placement=PLACEMENT)
         modes = (("in memory (no CSV)", contextlib.nullcontext, dict(in_memory=True)),
                  ("in memory, 2 processes", contextlib.nullcontext,
+                  dict(in_memory=True, **two)),
+                 ("in memory, 2 processes, worker started by the run", fresh_workers,
                   dict(in_memory=True, **two)),
                  ("in memory, 2 processes, placement dealt", contextlib.nullcontext,
                   dict(in_memory=True, jobs=2)),
@@ -336,10 +348,11 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
                 best[label] = (min(best[label][0], time.perf_counter() - w0), float("nan"))
         for label, (wall, cpu) in best.items():
             cpu_text = f"{cpu:7.2f}" if cpu == cpu else f"{'-':>7s}"
-            lines.append(f"  {label:42s} {wall:7.2f} {cpu_text} {stop / wall:6.2f} "
+            lines.append(f"  {label:50s} {wall:7.2f} {cpu_text} {stop / wall:6.2f} "
                          f"{1e6 * wall / n:8.0f}")
         lines.append(f"  (2 processes: --place {' '.join(f'{k}={v}' for k, v in PLACEMENT.items())}"
-                     "; cpu s is this process's only)")
+                     "; cpu s is this process's only; a run with 2 processes takes the worker "
+                     "the last one left idle, unless 'started by the run')")
     return "\n".join(lines)
 
 

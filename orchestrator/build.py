@@ -539,7 +539,7 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
     slaves: dict[str, FmuSlave] = {}
     try:
         if pool is None and any(processes.values()):
-            pool = WorkerPool(jobs - 1)
+            pool = WorkerPool.take(jobs - 1)
         # The workers' components first: they are created there while this process
         # creates its own.
         for name in sorted(config.components, key=lambda n: processes[n] == 0):

@@ -73,8 +73,9 @@ from orchestrator.build import _LIVE, BUFFER_DTYPES, FMI2_FATAL, FmuSlave, fmu_i
 from orchestrator.errors import SimulationError, SspError
 from orchestrator.transfer import gather_call
 
-__all__ = ["WorkerPool", "ProxySlave", "RemoteCall", "WorkerError", "PlacementError", "place",
-           "balance", "format_timing", "worker_main", "STEP", "STEP_B", "RAISED"]
+__all__ = ["WorkerPool", "close_idle_pools", "ProxySlave", "RemoteCall", "WorkerError",
+           "PlacementError", "place", "balance", "format_timing", "worker_main", "STEP",
+           "STEP_B", "RAISED"]
 
 # Control block of one worker: int64 slots, then float64 slots.
 _SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
@@ -93,6 +94,9 @@ _SPINS_PER_CHECK = 4096
 _EXIT_TIMEOUT = 10.0
 _TEARDOWN_TIMEOUT = 5.0
 _ALIGN = 64
+#: Seconds an idle worker (its run over, kept for the next run of this process, see
+#: :meth:`WorkerPool.take`) waits for that run before it exits.
+IDLE_TIMEOUT = 60.0
 
 
 def place(components: Sequence[str], jobs: int,
@@ -468,9 +472,12 @@ class _Worker:
 class WorkerPool:
     """The worker processes of one run and the shared memory of its buffers.
 
-    Created by :func:`orchestrator.run.run` (before the package loads) or by
-    :func:`orchestrator.build.instantiate` for ``jobs > 1``; closed when its last
-    :class:`ProxySlave` is freed (and at exit, whatever happens).
+    Taken (:meth:`take`) by :func:`orchestrator.run.run` (before the package loads) or
+    by :func:`orchestrator.build.instantiate` for ``jobs > 1``. When its last
+    :class:`ProxySlave` is freed it is retired (:meth:`retire`): kept idle for the next
+    run of this process with as many workers when every worker ended the run cleanly,
+    else closed. An idle worker exits after :data:`IDLE_TIMEOUT` seconds without a run;
+    :func:`close_idle_pools` ends them at once, and every pool is closed at exit.
     """
 
     def __init__(self, n_workers: int):
@@ -494,6 +501,55 @@ class WorkerPool:
         except BaseException:
             self.close()
             raise
+
+    @classmethod
+    def take(cls, n_workers: int) -> WorkerPool:
+        """An idle pool of ``n_workers`` workers whose workers all answer, else a new one.
+
+        A worker that started a run of this process earlier has that run's FMU modules
+        imported already (as the master has), and it saves the start of a process."""
+        while True:
+            pool = next((p for p in _IDLE if len(p.workers) == n_workers), None)
+            if pool is None:
+                return cls(n_workers)
+            _IDLE.remove(pool)
+            try:
+                for worker in pool.workers:
+                    worker.request("claim", timeout=_EXIT_TIMEOUT)
+                return pool
+            except (SimulationError, WorkerError):  # it timed out or died meanwhile
+                pool.close()
+
+    def retire(self) -> None:
+        """End this pool's run (idempotent): keep it idle when every worker is alive,
+        out of its stepping loop, holds no instance and saw no fmi2Fatal; else close it.
+        """
+        if self._closed or self in _IDLE:
+            return
+        try:
+            clean = all(w.process.poll() is None and w.dead is None and not w.broken
+                        and not w.hot and w.pending == 0 for w in self.workers)
+            clean = clean and all([w.request("reset", IDLE_TIMEOUT, timeout=_EXIT_TIMEOUT)
+                                   for w in self.workers])
+        except (SimulationError, WorkerError):
+            clean = False
+        if not clean:
+            self.close()
+            return
+        for worker in self.workers:
+            worker.components = []
+        self._live = set()
+        self._release_shared()
+        _IDLE.append(self)
+
+    def _release_shared(self) -> None:
+        if self._shared is not None:
+            try:
+                self._shared.close()
+            except BufferError:  # arrays still look at it; the mapping goes with them
+                pass
+            self._shared = None
+            self._base = 0
 
     def proxy(self, process: int, name: str, model, unzip_dir: str | Path,
               logging_on: bool, release_gil: bool) -> ProxySlave:
@@ -545,10 +601,10 @@ class WorkerPool:
         return offset
 
     def released(self, slave: ProxySlave) -> None:
-        """A proxy was freed; the last one closes the pool."""
+        """A proxy was freed; the last one retires the pool (:meth:`retire`)."""
         self._live.discard(id(slave))
         if not self._live:
-            self.close()
+            self.retire()
 
     def close(self) -> None:
         """Stop every worker (idempotent). Their FMUs are freed by them on the way out."""
@@ -556,23 +612,29 @@ class WorkerPool:
             return
         self._closed = True
         _POOLS.discard(self)
+        if self in _IDLE:
+            _IDLE.remove(self)
         first = None
         for worker in self.workers:
             try:
                 worker.close()
             except BaseException as exc:  # noqa: BLE001 - close the others, then raise
                 first = first or exc
-        if self._shared is not None:
-            try:
-                self._shared.close()
-            except BufferError:  # arrays still look at it; the mapping goes with them
-                pass
+        self._release_shared()
         if first is not None:
             raise first
 
 
 #: Pools not closed yet: closed at exit (their workers killed when they do not answer).
 _POOLS: set[WorkerPool] = set()
+#: Retired pools kept for the next run, oldest first (see :meth:`WorkerPool.take`).
+_IDLE: list[WorkerPool] = []
+
+
+def close_idle_pools() -> None:
+    """End the idle worker processes kept for a next run (see :class:`WorkerPool`)."""
+    for pool in list(_IDLE):
+        pool.close()
 
 
 @atexit.register
@@ -744,6 +806,7 @@ class _WorkerState:
         self.fatal: set = set()
         self.raised: tuple[str, str] = ("", "")
         self.parent = master
+        self.idle_timeout: float | None = None  # set between runs (retired, see serve)
 
     def _status(self, name: str, status):
         """``status`` of a call of ``name``'s instance, remembering an fmi2Fatal."""
@@ -762,6 +825,8 @@ class _WorkerState:
 
         while True:
             try:
+                if self.idle_timeout is not None and not self.conn.poll(self.idle_timeout):
+                    return  # retired and no run came: exit (the master sees it at claim)
                 message = self.conn.recv()
             except (EOFError, OSError):
                 return
@@ -771,7 +836,14 @@ class _WorkerState:
                 if op == "exit":
                     self.conn.send(("ok", None))
                     return
-                if op == "create":
+                if op == "reset":  # the run is over: clean for the next one?
+                    self.reset()
+                    self.idle_timeout = args[0]
+                    reply = ("ok", not self.slaves and not self.fatal)
+                elif op == "claim":
+                    self.idle_timeout = None
+                    reply = ("ok", None)
+                elif op == "create":
                     name, model, unzip_dir, logging_on, release_gil = args
                     self.slaves[name] = FmuSlave.create(name, model, unzip_dir,
                                                         logging_on=logging_on,
@@ -937,6 +1009,19 @@ class _WorkerState:
             finally:
                 spent[k] += _time.perf_counter() - start
         return run
+
+    def reset(self) -> None:
+        """Forget the last run's call handles and shared block (its instances are freed
+        already when the run ended cleanly)."""
+        self.calls, self.owners = [], []
+        self.spent, self.spent_handles = [], ()
+        self.raised = ("", "")
+        if self.shared is not None:
+            try:
+                self.shared.close()
+            except BufferError:  # views are still alive; the mapping goes with them
+                pass
+            self.shared = None
 
     def free_all(self) -> None:
         """Free what the master did not (it died, or stopped asking): abandon the

@@ -260,7 +260,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         raise ValueError(f"jobs = {jobs} needs the Jacobi algorithm (Gauss-Seidel steps one "
                          "component after the other)")
     # The workers start up (interpreter, imports) while this process loads the package.
-    pool = WorkerPool(jobs - 1) if jobs > 1 else None
+    pool = WorkerPool.take(jobs - 1) if jobs > 1 else None
     config = None
     try:
         config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
@@ -276,7 +276,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                                progress=progress, tolerance=tolerance, timing=timing)
     finally:
         if pool is not None:
-            pool.close()  # at once if nothing runs in it; else closed already
+            pool.retire()  # kept for a next run, or closed (done already when it ran)
         if config is not None:
             config.close()
 

@@ -32,7 +32,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture
 def workers(monkeypatch):
-    """Every worker process started during the test (to check that each one ended)."""
+    """Every worker process started during the test (to check that each one ended); no
+    idle pool of an earlier test is reused."""
+    parallel.close_idle_pools()
     started = []
     original = parallel._Worker.__init__
 
@@ -41,13 +43,20 @@ def workers(monkeypatch):
         started.append(self.process)
     monkeypatch.setattr(parallel._Worker, "__init__", recording)
     yield started
+    parallel.close_idle_pools()
     for process in started:
         if process.poll() is None:
             process.kill()
 
 
-def assert_all_ended(started):
+def assert_all_ended(started, kept: bool | None = None):
+    """Every worker ended, or waits idle for a next run and ends when asked to; ``kept``:
+    the run's pool was kept for a next run (True) or closed (False)."""
     assert started, "no worker process was started"
+    idle = [pool for pool in parallel._IDLE]
+    if kept is not None:
+        assert bool(idle) == kept, f"pool kept for a next run: {bool(idle)}"
+    parallel.close_idle_pools()
     for process in started:
         assert process.poll() is not None, f"worker {process.pid} still runs"
     assert not parallel._POOLS
@@ -109,6 +118,37 @@ def test_results_equal_the_sequential_run_to_the_bit(tmp_path, test_fmus, worker
     assert_all_ended(workers)
 
 
+def test_a_next_run_reuses_the_idle_workers_and_replaces_a_dead_one(tmp_path, test_fmus,
+                                                                      workers):
+    ssp = chain(tmp_path, test_fmus)
+    expected = run(ssp, step_size=0.01)
+    first = run(ssp, step_size=0.01, jobs=3)
+    assert len(workers) == 2 and all(p.poll() is None for p in workers)  # kept idle
+    second = run(ssp, step_size=0.01, jobs=3)
+    assert len(workers) == 2  # no process started for the second run
+    run(ssp, step_size=0.01, jobs=2)  # another size: a pool of its own
+    assert len(workers) == 3
+    workers[0].kill()
+    workers[0].wait()
+    third = run(ssp, step_size=0.01, jobs=3)  # the pool with a dead worker is replaced
+    assert len(workers) == 5
+    for result in (first, second, third):
+        for name in expected.dtype.names:
+            assert np.array_equal(result[name], expected[name]), name
+    assert_all_ended(workers, kept=True)
+
+
+def test_an_idle_worker_exits_after_the_idle_timeout(tmp_path, test_fmus, workers,
+                                                     monkeypatch):
+    monkeypatch.setattr(parallel, "IDLE_TIMEOUT", 0.2)
+    ssp = chain(tmp_path, test_fmus)
+    run(ssp, step_size=0.01, jobs=2)
+    workers[0].wait(timeout=10)  # it exits by itself
+    result = run(ssp, step_size=0.01, jobs=2)  # its pool is found dead and replaced
+    assert len(workers) == 2 and len(result) == 201
+    assert_all_ended(workers, kept=True)
+
+
 def fail_package(tmp_path, test_fmus, mode):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
@@ -135,7 +175,9 @@ def test_failure_in_a_worker_is_reported_like_in_the_master(tmp_path, test_fmus,
     np.testing.assert_array_equal(rows["time"], read_csv(tmp_path / "seq.csv")["time"])
     n = round(0.5 / h) + 1  # the rows up to the step that failed
     np.testing.assert_allclose(rows["src.y"], [h * k for k in range(n)], atol=1e-12)
-    assert_all_ended(workers)
+    # After fmi2Discard the worker freed the instance and can serve a next run; after
+    # fmi2Fatal its FMU may be corrupted, and the worker is not used again.
+    assert_all_ended(workers, kept=mode == 0)
 
 
 @pytest.mark.parametrize("mode", [0, 1])
@@ -196,7 +238,7 @@ def test_a_worker_that_dies_ends_the_run_naming_its_components(tmp_path, test_fm
                               "the step from t = 0.5 s")
     assert err.value.component == "f"
     np.testing.assert_allclose(read_csv(out)["time"], [0.1 * k for k in range(6)], atol=1e-15)
-    assert_all_ended(workers)
+    assert_all_ended(workers, kept=False)
 
 
 def test_a_stop_request_ends_a_parallel_run_keeping_the_rows(tmp_path, test_fmus, workers):

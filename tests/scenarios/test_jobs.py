@@ -27,6 +27,15 @@ def test_two_processes_give_the_rows_of_one(ssp_package, name):
     assert result.dtype.names == expected.dtype.names
     for column in expected.dtype.names:
         assert np.array_equal(result[column], expected[column]), column
+    # A second run takes the pool the first one left idle: the same rows again.
+    kept = {w.process.pid for pool in parallel._IDLE for w in pool.workers}
+    assert kept
+    again = run(ssp_package, ssd=exp.ssd, stop_time=0.3, jobs=2,
+                placement=placement(2, exp.scheme))
+    assert {w.process.pid for pool in parallel._IDLE for w in pool.workers} == kept
+    for column in expected.dtype.names:
+        assert np.array_equal(again[column], expected[column]), column
+    parallel.close_idle_pools()
     assert not parallel._POOLS
     assert build.live_instance_count() == 0
 
