@@ -982,7 +982,11 @@ def estimate_contact_wrench_floats(f_sensor, q, mass: float, cog, offsets) -> li
     f = (-w * rows[8], -w * rows[9], -w * rows[10])
     cx, cy, cz = cog
     grav = (f[0], f[1], f[2], cy * f[2] - cz * f[1], cz * f[0] - cx * f[2], cx * f[1] - cy * f[0])
-    fx, fy, fz, mx, my, mz = (r - o - g for r, o, g in zip(f_sensor, offsets, grav, strict=True))
+    r1, r2, r3, r4, r5, r6 = f_sensor
+    o1, o2, o3, o4, o5, o6 = offsets
+    g1, g2, g3, g4, g5, g6 = grav
+    fx, fy, fz = r1 - o1 - g1, r2 - o2 - g2, r3 - o3 - g3
+    mx, my, mz = r4 - o4 - g4, r5 - o5 - g5, r6 - o6 - g6
     r11, r12, r13, px, r21, r22, r23, py, r31, r32, r33, pz = _T_SENSOR_TCP_ROWS
     mx, my, mz = mx - (py * fz - pz * fy), my - (pz * fx - px * fz), mz - (px * fy - py * fx)
     return [r11 * fx + r21 * fy + r31 * fz, r12 * fx + r22 * fy + r32 * fz,

@@ -154,7 +154,7 @@ def rows_from_quat(q) -> tuple[float, ...]:
     RoboticsError
         For a zero quaternion (norm below 1e-12).
     """
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = map(float, q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not n > 1e-12:
         raise RoboticsError(f"quaternion {list(q)} has zero norm and describes no rotation")
@@ -204,7 +204,7 @@ def rows_from_rotvec(r) -> tuple[float, ...]:
     tuple of 9 float
         ``(r11, r12, r13, r21, r22, r23, r31, r32, r33)``.
     """
-    rx, ry, rz = (float(v) for v in r)
+    rx, ry, rz = map(float, r)
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
         return (1.0, -rz, ry, rz, 1.0, -rx, -ry, rx, 1.0)

@@ -371,7 +371,7 @@ def link_points(q, tool_length: float = 0.0) -> np.ndarray:
         If ``q`` does not have five finite values.
     """
     q = _as_joints(q)
-    q1, q2, q3, q4, q5 = (float(v) for v in q)
+    q1, q2, q3, q4, q5 = map(float, q)
     xi = FLANGE + float(tool_length)
     v1 = np.array([0.0, 0.0, BASE_HEIGHT])
     v2 = v1 + np.array([0.0, 0.0, L1])
