@@ -41,7 +41,9 @@ request ends the run and then the workers; a step still running when a second Ct
 cuts the loop gets :data:`_TEARDOWN_TIMEOUT` seconds before its worker is killed. A
 worker whose master dies ends too: on Linux the kernel kills it at once
 (``PR_SET_PDEATHSIG``), even in the middle of an FMU call; elsewhere it frees its FMUs
-and exits when its stepping loop or its socket notices.
+and exits when its stepping loop or its socket notices. (The kernel ties this to the
+thread that started the worker: an idle pool serves only runs of that thread, see
+:meth:`WorkerPool.take`.)
 
 POSIX on x86-64 only: file descriptors are passed to the workers, and the control
 block's handshake relies on x86-64 keeping stores in order and making them visible to
@@ -52,6 +54,7 @@ worker wrote before answering the step before; refused elsewhere).
 from __future__ import annotations
 
 import atexit
+import gc
 import mmap
 import os
 import platform
@@ -60,6 +63,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time as _time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -494,6 +498,10 @@ class WorkerPool:
         self._shared: mmap.mmap | None = None
         self._base = 0
         self._closed = False
+        #: Who may take the pool when idle (see :meth:`take`), and the number of its run.
+        self.owner = _owner()
+        self.lease = 1
+        self.retired_at = 0.0
         _POOLS.add(self)
         try:
             for k in range(n_workers):
@@ -507,25 +515,45 @@ class WorkerPool:
         """An idle pool of ``n_workers`` workers whose workers all answer, else a new one.
 
         A worker that started a run of this process earlier has that run's FMU modules
-        imported already (as the master has), and it saves the start of a process."""
+        imported already (as the master has), and it saves the start of a process. Only
+        pools this thread started, in the same working directory and environment, are
+        taken: a worker dies with the thread that started it (``PR_SET_PDEATHSIG``), and
+        it keeps the directory and environment it started with."""
+        owner = _owner()
         while True:
-            pool = next((p for p in _IDLE if len(p.workers) == n_workers), None)
+            with _IDLE_LOCK:
+                pool = next((p for p in _IDLE
+                             if len(p.workers) == n_workers and p.owner == owner), None)
+                if pool is not None:
+                    _IDLE.remove(pool)
             if pool is None:
                 return cls(n_workers)
-            _IDLE.remove(pool)
+            if _time.monotonic() - pool.retired_at > 0.9 * IDLE_TIMEOUT:
+                pool.close()  # its workers are (about to be) gone by themselves
+                continue
             try:
                 for worker in pool.workers:
                     worker.request("claim", timeout=_EXIT_TIMEOUT)
-                return pool
-            except (SimulationError, WorkerError):  # it timed out or died meanwhile
+            except (SimulationError, WorkerError):  # it died meanwhile
                 pool.close()
+                continue
+            except BaseException:  # a Ctrl-C: no worker is left claimed and unowned
+                pool.close()
+                raise
+            pool.lease += 1
+            return pool
 
-    def retire(self) -> None:
+    def retire(self, lease: int | None = None) -> None:
         """End this pool's run (idempotent): keep it idle when every worker is alive,
-        out of its stepping loop, holds no instance and saw no fmi2Fatal; else close it.
+        out of its stepping loop, holds no instance, saw no fmi2Fatal and abandoned no
+        instance; else close it. ``lease`` (the :attr:`lease` of the run's
+        :meth:`take`): a run that ended long ago does not retire the pool a later run
+        took; a pool that still has components is not retired either.
         """
-        if self._closed or self in _IDLE:
-            return
+        with _IDLE_LOCK:
+            if (self._closed or self in _IDLE or self._live
+                    or (lease is not None and lease != self.lease)):
+                return
         try:
             clean = all(w.process.poll() is None and w.dead is None and not w.broken
                         and not w.hot and w.pending == 0 for w in self.workers)
@@ -538,9 +566,10 @@ class WorkerPool:
             return
         for worker in self.workers:
             worker.components = []
-        self._live = set()
         self._release_shared()
-        _IDLE.append(self)
+        self.retired_at = _time.monotonic()
+        with _IDLE_LOCK:
+            _IDLE.append(self)
 
     def _release_shared(self) -> None:
         if self._shared is not None:
@@ -612,8 +641,9 @@ class WorkerPool:
             return
         self._closed = True
         _POOLS.discard(self)
-        if self in _IDLE:
-            _IDLE.remove(self)
+        with _IDLE_LOCK:
+            if self in _IDLE:
+                _IDLE.remove(self)
         first = None
         for worker in self.workers:
             try:
@@ -629,12 +659,35 @@ class WorkerPool:
 _POOLS: set[WorkerPool] = set()
 #: Retired pools kept for the next run, oldest first (see :meth:`WorkerPool.take`).
 _IDLE: list[WorkerPool] = []
+_IDLE_LOCK = threading.Lock()
+
+
+def _owner() -> tuple:
+    """What a pool's workers share with the thread that starts them (see :meth:`take`)."""
+    try:
+        cwd = os.getcwd()
+    except OSError:
+        cwd = None
+    return os.getpid(), threading.get_ident(), cwd, hash(frozenset(os.environ.items()))
 
 
 def close_idle_pools() -> None:
     """End the idle worker processes kept for a next run (see :class:`WorkerPool`)."""
-    for pool in list(_IDLE):
+    with _IDLE_LOCK:
+        idle = list(_IDLE)
+    for pool in idle:
         pool.close()
+
+
+def _forget_pools() -> None:
+    """In a child forked from this process: the pools are the parent's, not to be used
+    nor closed here."""
+    _IDLE.clear()
+    _POOLS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pools)
 
 
 @atexit.register
@@ -807,6 +860,7 @@ class _WorkerState:
         self.raised: tuple[str, str] = ("", "")
         self.parent = master
         self.idle_timeout: float | None = None  # set between runs (retired, see serve)
+        self.abandoned = False  # an instance was given up unfreed: never reused
 
     def _status(self, name: str, status):
         """``status`` of a call of ``name``'s instance, remembering an fmi2Fatal."""
@@ -839,7 +893,7 @@ class _WorkerState:
                 if op == "reset":  # the run is over: clean for the next one?
                     self.reset()
                     self.idle_timeout = args[0]
-                    reply = ("ok", not self.slaves and not self.fatal)
+                    reply = ("ok", not self.slaves and not self.fatal and not self.abandoned)
                 elif op == "claim":
                     self.idle_timeout = None
                     reply = ("ok", None)
@@ -896,7 +950,11 @@ class _WorkerState:
                 elif op in ("free", "abandon"):
                     slave = self.slaves.pop(args[0], None)  # None: its creation failed
                     if slave is not None:
-                        slave.abandon() if op == "abandon" else self._release(slave)
+                        if op == "abandon":
+                            slave.abandon()
+                            self.abandoned = True
+                        else:
+                            self._release(slave)
                     reply = ("ok", None)
                 elif op == "hot":
                     self.conn.send(("ok", None))
@@ -1016,6 +1074,7 @@ class _WorkerState:
         self.calls, self.owners = [], []
         self.spent, self.spent_handles = [], ()
         self.raised = ("", "")
+        gc.collect()  # the last run's views of the block (idle time: nobody waits)
         if self.shared is not None:
             try:
                 self.shared.close()

@@ -261,6 +261,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                          "component after the other)")
     # The workers start up (interpreter, imports) while this process loads the package.
     pool = WorkerPool.take(jobs - 1) if jobs > 1 else None
+    lease = pool.lease if pool is not None else None
     config = None
     try:
         config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
@@ -276,7 +277,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                                progress=progress, tolerance=tolerance, timing=timing)
     finally:
         if pool is not None:
-            pool.retire()  # kept for a next run, or closed (done already when it ran)
+            pool.retire(lease)  # kept for a next run, or closed (done when it ran)
         if config is not None:
             config.close()
 

@@ -149,6 +149,82 @@ def test_an_idle_worker_exits_after_the_idle_timeout(tmp_path, test_fmus, worker
     assert_all_ended(workers, kept=True)
 
 
+def test_idle_workers_serve_only_their_own_thread_and_process(tmp_path, test_fmus,
+                                                               workers):
+    # A worker dies with the thread that started it (PR_SET_PDEATHSIG), and a forked
+    # child must not talk to its parent's workers: each starts its own.
+    import multiprocessing
+
+    ssp = chain(tmp_path, test_fmus)
+    expected = run(ssp, step_size=0.01)
+    done, release = [], threading.Event()
+
+    def other_thread():
+        done.append(run(ssp, step_size=0.01, jobs=2))
+        release.wait(30)  # its idle worker lives as long as this thread
+    thread = threading.Thread(target=other_thread)
+    thread.start()
+    while not done and thread.is_alive():
+        time.sleep(0.01)
+    assert len(workers) == 1 and len(done) == 1
+    run(ssp, step_size=0.01, jobs=2)  # this thread: a pool of its own
+    assert len(workers) == 2
+    release.set()
+    thread.join()
+    with multiprocessing.get_context("fork").Pool(1) as children:
+        rows = children.apply(_run_in_child, (str(ssp),))
+    assert rows.tobytes() == np.asarray(expected.tolist()).tobytes()
+    again = run(ssp, step_size=0.01, jobs=2)  # the parent's idle pool is still sound
+    assert len(workers) == 2
+    for name in expected.dtype.names:
+        assert np.array_equal(again[name], expected[name]), name
+    assert_all_ended(workers, kept=True)
+
+
+def _run_in_child(ssp: str) -> np.ndarray:
+    assert not parallel._IDLE and not parallel._POOLS  # the parent's are not ours
+    result = run(ssp, step_size=0.01, jobs=2)
+    parallel.close_idle_pools()
+    return np.asarray(result.tolist())
+
+
+def test_a_stale_retire_and_an_interrupted_claim_leave_no_worker_astray(workers,
+                                                                        monkeypatch):
+    pool = parallel.WorkerPool.take(1)
+    first = pool.lease
+    pool.retire(first)
+    assert parallel._IDLE == [pool]
+    again = parallel.WorkerPool.take(1)
+    assert again is pool and pool.lease == first + 1
+    pool.retire(first)  # the first run's late retire: the pool is the second run's now
+    assert not parallel._IDLE and pool.workers[0].request("timing") == {}
+    pool.retire(pool.lease)
+    assert parallel._IDLE == [pool]
+    original = parallel._Worker.request
+
+    def interrupted(self, *message, **kwargs):
+        if message[0] == "claim":
+            raise KeyboardInterrupt
+        return original(self, *message, **kwargs)
+    monkeypatch.setattr(parallel._Worker, "request", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        parallel.WorkerPool.take(1)
+    assert workers[0].poll() is not None and not parallel._POOLS  # closed, not leaked
+    assert_all_ended(workers, kept=False)
+
+
+def test_a_worker_that_gave_up_an_instance_is_not_used_again(tmp_path, test_fmus, workers):
+    # f (in this process) returns fmi2Fatal: every instance of its FMU is given up
+    # unfreed, g's in the worker too, and that worker is not kept.
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
+             ("g", "Fail", [IN, OUT], [("fail_time", "Real", 100.0), ("mode", "Integer", 0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
+    with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
+        run(ssp, step_size=0.1, jobs=2, placement={"f": 0, "src": 0, "g": 1})
+    assert_all_ended(workers, kept=False)
+
+
 def fail_package(tmp_path, test_fmus, mode):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
