@@ -12,6 +12,10 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	# Bytecode of the project's packages, as a regular (non-editable) install has it: a
+	# Python run with PYTHONDONTWRITEBYTECODE would otherwise compile them at every start
+	# (each worker process of --jobs included). A source edited later is compiled again.
+	$(PY) -m compileall -q orchestrator robotics fmus scenarios
 	touch $(STAMP)
 
 ## build: the FMUs (build/fmus/*.fmu) and SSP packages (build/ssp/*.ssp)

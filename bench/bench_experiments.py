@@ -34,9 +34,11 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`; in memory also the placement the
   orchestrator deals out by itself). A run in two processes takes the worker process
   the run before left idle (:meth:`orchestrator.parallel.WorkerPool.take`), as a
-  second run of a session does; "worker started by the run" closes it first, as the
-  first run of a session. The repeats are the outer loop, so that every mode meets the
-  same machine load. ``--whole-run-only`` prints just that.
+  second run of a session does; "worker started by the run" closes it first. The first
+  run() of a fresh interpreter (imports done before the clock starts, nothing extracted
+  or imported for the FMUs yet) is timed in a child process. The repeats are the outer
+  loop, so that every mode meets the same machine load. ``--whole-run-only`` prints
+  just that.
 
 * where a step goes (``--floor-only`` prints just that): the default run with the real
   FMUs and with their no-op twins (:func:`noop_twin`: the same FMUs, modelDescriptions
@@ -331,7 +333,20 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
         places = [a for name, k in PLACEMENT.items() for a in ("--place", f"{name}={k}")]
         commands = (("command line (python -m orchestrator)", command),
                     ("command line, --jobs 2", command + ["--jobs", "2", *places]))
-        best = {label: (float("inf"), float("inf")) for label, *_ in modes + commands}
+        # The first run() of a fresh interpreter (imports done before the clock starts):
+        # nothing extracted, no FMU module imported, no worker started yet.
+        first_run = [sys.executable, "-c", (
+            "import sys, time; from orchestrator.run import run; "
+            "from orchestrator.process import exit_process; "
+            "t = time.perf_counter(); "
+            f"run({str(ssp)!r}, ssd={experiment(PROFILED).ssd!r}, stop_time={stop!r}, "
+            f"step_size={STEP_SIZE!r}, jobs=int(sys.argv[1]), placement={PLACEMENT!r} "
+            "if sys.argv[1] == '2' else None); "
+            "print(time.perf_counter() - t); exit_process(0)")]
+        firsts = (("first run() of a fresh interpreter, in memory", first_run + ["1"]),
+                  ("first run() of a fresh interpreter, 2 processes", first_run + ["2"]))
+        best = {label: (float("inf"), float("inf"))
+                for label, *_ in modes + commands + firsts}
         # Repeats outermost: every mode sees the same machine load, in turn.
         for _ in range(repeats):
             for label, context, options in modes:
@@ -346,6 +361,11 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
                 subprocess.run(argv, cwd=REPO, check=True, capture_output=True,
                                env={**os.environ, "PYTHONPATH": str(REPO)})
                 best[label] = (min(best[label][0], time.perf_counter() - w0), float("nan"))
+            for label, argv in firsts:
+                out = subprocess.run(argv, cwd=REPO, check=True, capture_output=True,
+                                     text=True, env={**os.environ, "PYTHONPATH": str(REPO)})
+                wall = float(out.stdout.split()[-1])
+                best[label] = (min(best[label][0], wall), float("nan"))
         for label, (wall, cpu) in best.items():
             cpu_text = f"{cpu:7.2f}" if cpu == cpu else f"{'-':>7s}"
             lines.append(f"  {label:50s} {wall:7.2f} {cpu_text} {stop / wall:6.2f} "
