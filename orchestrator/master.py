@@ -72,7 +72,7 @@ from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
 from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, STEP_B, WorkerError
-from orchestrator.transfer import GatherSpec, gather_call
+from orchestrator.transfer import GatherSpec, gather_call, sequence
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 #: Order of the phases of a Jacobi step, for reporting the first failure of a step.
@@ -216,21 +216,6 @@ def clear_stop_request() -> None:
 
 #: The most steps between two progress reports and stop-request checks.
 MAX_CHUNK = 1000
-
-
-def _sequence(calls: list[Callable]) -> Callable | None:
-    """One callable running ``calls`` in order, their results ignored (None when there is
-    none): the gathers, whose ``np.take`` returns its output array, not a status."""
-    if not calls:
-        return None
-    if len(calls) == 1:
-        return calls[0]
-
-    def each() -> None:
-        for call in calls:
-            call()
-
-    return each
 
 
 @dataclass
@@ -481,9 +466,9 @@ class Master:
                 if self._values_b is not None:
                     getters_b.append(slave.getter(
                         kind, value_vrs, self._values_b[kind][slots[0]:slots[-1] + 1]))
-            port = _Port(name, _sequence(gathers), _chain(setters), slave.stepper(),
+            port = _Port(name, sequence(gathers), _chain(setters), slave.stepper(),
                          _chain(getters), input_views, setters, getters,
-                         _sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers)
+                         sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers)
             self._ports[name] = port
             for gather in (port.gather, port.gather_b):
                 if gather is not None:
@@ -892,16 +877,9 @@ class Master:
                 try:
                     # A step an exception cut (an observer raised, Ctrl-C) ran on in
                     # the worker: its failure is marked, though not reported.
-                    status, index = worker.leave(timeout)
+                    self._worker_failure(worker, names, *worker.leave(timeout), t0, h)
                 except SimulationError as exc:
-                    for name in exc.components:
-                        self._state[name] = "failed"
-                    failures.append((-1, -1, "died", exc))
-                    continue
-                if status:
-                    component, function = names[index]
-                    self._failure("remote-raised" if status == RAISED else "status",
-                                  component, function, status, t0, h)
+                    failures.append(self._worker_died(exc))
             if self._values_b is not None and self._steps_run & 1:
                 # The values of the last step done are in the second buffer: the first
                 # is the one the Master's values (and a next simulate) stand for.
@@ -945,6 +923,23 @@ class Master:
                                   else "failed")
         return (phase, self._order[component], kind,
                 (component, function, what, t + h if late else t))
+
+    def _worker_failure(self, worker, names: list[tuple[str, str]], status: int, index: int,
+                        t: float, h: float) -> tuple | None:
+        """The failure (see :meth:`_failure`) of a worker's step that ended with
+        ``status`` at its call ``index`` (:meth:`_Worker.wait`), None when it succeeded."""
+        if not status:
+            return None
+        component, function = names[index]
+        if status == RAISED:
+            return self._failure("remote-raised", component, function, worker, t, h)
+        return self._failure("status", component, function, status, t, h)
+
+    def _worker_died(self, exc: SimulationError) -> tuple:
+        """The failure of a worker that died (``exc``); its components are marked."""
+        for name in exc.components:
+            self._state[name] = "failed"
+        return (-1, -1, "died", exc)
 
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
                       observe: list) -> list[tuple]:
@@ -1005,20 +1000,12 @@ class Master:
                     failures.append(self._failure("raised", *names[id(f)], exc, t, h))
                 for worker, _, worker_names in workers:
                     try:
-                        status, index = worker.wait()
+                        failure = self._worker_failure(worker, worker_names, *worker.wait(),
+                                                       t, h)
                     except SimulationError as exc:
-                        for name in exc.components:
-                            self._state[name] = "failed"
-                        failures.append((-1, -1, "died", exc))
-                        continue
-                    if status:
-                        component, function = worker_names[index]
-                        if status == RAISED:
-                            failures.append(self._failure("remote-raised", component,
-                                                          function, worker, t, h))
-                        else:
-                            failures.append(self._failure("status", component, function,
-                                                          status, t, h))
+                        failure = self._worker_died(exc)
+                    if failure is not None:
+                        failures.append(failure)
                 if failures:
                     return failures
                 pending = k + 1

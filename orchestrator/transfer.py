@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["GatherSpec", "gather_call"]
+__all__ = ["GatherSpec", "gather_call", "sequence"]
 
 
 class GatherSpec(NamedTuple):
@@ -40,6 +40,14 @@ def gather_call(values: np.ndarray, out: np.ndarray, spec: GatherSpec) -> Callab
         calls.append(partial(_affine, out, np.array(spec.factor), np.array(spec.offset)))
     if spec.tables:
         calls.append(partial(_remap, out, list(spec.tables)))
+    return sequence(calls)
+
+
+def sequence(calls: list[Callable]) -> Callable | None:
+    """One callable running ``calls`` in order, their results ignored (None when there is
+    none): gathers, whose ``np.take`` returns its output array, not a status."""
+    if not calls:
+        return None
     if len(calls) == 1:
         return calls[0]
 
