@@ -537,23 +537,33 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
 
     processes = place(list(config.components), jobs, placement)
     slaves: dict[str, FmuSlave] = {}
+    failures: dict[str, BaseException] = {}
     try:
         if pool is None and any(processes.values()):
             pool = WorkerPool.take(jobs - 1)
         # The workers' components first: they are created there while this process
         # creates its own.
         for name in sorted(config.components, key=lambda n: processes[n] == 0):
-            fmu = Path(config.components[name].fmu)
-            model = (models or {}).get(name) or read_model_info(fmu)
-            where = unpacked_fmu(fmu, model)
-            if processes[name]:
-                slaves[name] = pool.proxy(processes[name], name, model, where,
-                                          logging_on=logging_on, release_gil=release_gil)
-            else:
-                slaves[name] = FmuSlave.create(name, model, where, logging_on=logging_on,
-                                               release_gil=release_gil)
+            try:
+                fmu = Path(config.components[name].fmu)
+                model = (models or {}).get(name) or read_model_info(fmu)
+                where = unpacked_fmu(fmu, model)
+                if processes[name]:
+                    slaves[name] = pool.proxy(processes[name], name, model, where,
+                                              logging_on=logging_on, release_gil=release_gil)
+                else:
+                    slaves[name] = FmuSlave.create(name, model, where, logging_on=logging_on,
+                                                   release_gil=release_gil)
+            except (SimulationError, PackageError, SystemStructureError) as exc:
+                if pool is None:
+                    raise
+                # With workers the others are built on, and the failure reported is the
+                # first in the components' order, the one a single process meets first.
+                failures[name] = exc
         if pool is not None:
-            pool.collect()
+            failures.update(pool.collect())
+        if failures:
+            raise failures[next(name for name in config.components if name in failures)]
         slaves = {name: slaves[name] for name in config.components}
     except BaseException:
         for slave in slaves.values():

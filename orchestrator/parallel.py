@@ -226,6 +226,7 @@ class _Worker:
     def __init__(self, index: int):
         self.index = index
         self.components: list[str] = []
+        self.creating: list[str] = []  # components whose creation reply is not read yet
         self.seq = 0
         self.pending = 0
         self.hot = False
@@ -303,6 +304,24 @@ class _Worker:
         if kind == "error":
             raise WorkerError(*value)
         return value
+
+    def outcomes(self, timeout: float | None = None) -> list[BaseException | None]:
+        """Read the replies of every request sent before: the error of each (None for a
+        success); when the worker dies, its death for each reply not read."""
+        out: list[BaseException | None] = []
+        while self.pending:
+            try:
+                self._value(self._recv(timeout))
+                out.append(None)
+            except WorkerError as exc:
+                out.append(exc)
+            except SimulationError as exc:
+                if self.dead is None:
+                    out.append(exc)
+                    continue
+                out += [exc] * self.pending
+                self.pending = 0
+        return out
 
     def collect(self, timeout: float | None = None) -> None:
         """Read the replies of every request sent before; raise the first failure's."""
@@ -587,16 +606,22 @@ class WorkerPool:
         worker = self.workers[process - 1]
         worker.components.append(name)
         worker.send("create", name, model, str(unzip_dir), logging_on, release_gil)
+        worker.creating.append(name)
         slave = ProxySlave(name, model, self, worker)
         self._live.add(id(slave))
         _LIVE.add(id(slave))  # counted like a local instance until freed
         return slave
 
-    def collect(self) -> None:
+    def collect(self) -> dict[str, BaseException]:
         """Wait until every worker created its components (they do it while the master
-        creates its own); raise the first failure."""
+        creates its own); the failure of each component whose creation failed."""
+        failures: dict[str, BaseException] = {}
         for worker in self.workers:
-            worker.collect()
+            names, worker.creating = worker.creating, []
+            for name, outcome in zip(names, worker.outcomes(), strict=True):
+                if outcome is not None:
+                    failures[name] = outcome
+        return failures
 
     def share(self, sizes: Sequence[tuple[int, object]]) -> list[np.ndarray]:
         """Zeroed arrays of ``(length, dtype)`` in one block every worker maps."""

@@ -225,6 +225,34 @@ def test_a_worker_that_gave_up_an_instance_is_not_used_again(tmp_path, test_fmus
     assert_all_ended(workers, kept=False)
 
 
+def test_failed_creations_report_the_first_in_component_order(tmp_path, test_fmus, workers):
+    # A library that cannot be loaded, for a component in the worker and one after it in
+    # this process: the one reported is the first in the SSD, as with one process.
+    import zipfile
+
+    broken = tmp_path / "Broken.fmu"
+    with zipfile.ZipFile(test_fmus["Gain"]) as zin, zipfile.ZipFile(broken, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            zout.writestr(item, b"not a shared library" if item.filename.startswith(
+                "binaries/") else data)
+    fmus = dict(test_fmus, Broken=broken)
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("b1", "Broken", [IN, OUT], []), ("b2", "Broken", [IN, OUT], [])]
+    ssp = package(tmp_path, fmus, comps, [("src.y", "b1.u"), ("src.y", "b2.u")])
+    with pytest.raises(SimulationError) as sequential:
+        run(ssp, step_size=0.1)
+    first = "component 'b1': cannot load the FMU library of "
+    assert str(sequential.value).startswith(first)
+    for placement in ({"b1": 1, "b2": 0, "src": 0}, {"b1": 0, "b2": 1, "src": 1}):
+        with pytest.raises(SimulationError) as err:
+            run(ssp, step_size=0.1, jobs=2, placement=placement)
+        assert str(err.value).startswith(first), placement
+        assert err.value.component == "b1"
+    assert_all_ended(workers, kept=False)
+    assert build.live_instance_count() == 0
+
+
 def fail_package(tmp_path, test_fmus, mode):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
