@@ -27,7 +27,8 @@ For each script the build
    FMUs of a run). Python uses such a file only while the hash of the ``.py`` beside it
    matches; another Python version ignores it.
 
-Building twice from the same sources therefore gives byte-identical FMUs.
+Building twice from the same sources with the same Python therefore gives byte-identical
+FMUs.
 """
 
 from __future__ import annotations
@@ -135,16 +136,19 @@ for name in sys.stdin.read().split():
 def _bytecode(sources: dict[str, bytes]) -> dict[str, bytes]:
     """Hash-checked ``.pyc`` entries of the ``.py`` entries ``sources`` (name -> bytes).
 
-    Compiled in a fresh isolated interpreter with ``PYTHONHASHSEED=0``: the order of a
-    set constant in the bytecode follows the string hashes, which differ per process
-    otherwise.
+    Compiled in a fresh interpreter without site packages (``-S``, no ``PYTHONPATH``) and
+    with ``PYTHONHASHSEED=0``: the order of a set constant in the bytecode follows the
+    string hashes, which differ per process otherwise. (``-I`` or ``-E`` would ignore
+    that variable.) The bytecode is that of the building Python: builds with one Python
+    version are byte-identical.
     """
     with tempfile.TemporaryDirectory(prefix="coop_fmu_pyc_") as tmp:
         for name, data in sources.items():
             (Path(tmp) / name).parent.mkdir(parents=True, exist_ok=True)
             (Path(tmp) / name).write_bytes(data)
-        env = dict(os.environ, PYTHONHASHSEED="0")
-        proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, tmp], env=env,
+        env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+        env["PYTHONHASHSEED"] = "0"
+        proc = subprocess.run([sys.executable, "-S", "-s", "-c", _COMPILE, tmp], env=env,
                               input="\n".join(sorted(sources)), capture_output=True, text=True)
         if proc.returncode != 0:
             raise BuildError(f"compiling the FMU's Python files failed:\n{proc.stderr}")

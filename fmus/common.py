@@ -168,8 +168,7 @@ def _get_plan(slots: Sequence[_Slot]) -> tuple:
     them.
     """
     refresh = any(slot.output for slot in slots)
-    names = {slot.attr for slot in slots}
-    if not all(name.isidentifier() and not keyword.iskeyword(name) for name in names):
+    if not all(_plain_name(slot.attr) for slot in slots):
         return refresh, partial(_read_slots, tuple(slots))
     attrs: list[tuple[str, bool]] = []
     offsets: dict[str, int] = {}
@@ -189,6 +188,12 @@ def _get_plan(slots: Sequence[_Slot]) -> tuple:
     return refresh, _compiled(f"lambda s: [{', '.join(items)}]")
 
 
+def _plain_name(name: str) -> bool:
+    """A name generated code can spell ``s.name``: an ASCII identifier, no keyword (a
+    non-ASCII one may be normalized to another name by the compiler)."""
+    return name.isascii() and name.isidentifier() and not keyword.iskeyword(name)
+
+
 def _read_slots(slots: tuple[_Slot, ...], slave) -> list:
     return [getattr(slave, slot.attr)[slot.index] if slot.index is not None
             else float(getattr(slave, slot.attr)) for slot in slots]
@@ -197,7 +202,9 @@ def _read_slots(slots: tuple[_Slot, ...], slave) -> list:
 def _set_plan(slots: Sequence[_Slot]) -> Callable:
     """Compiled write ``write(slave, values)``: one slice assignment per run of consecutive
     elements of a vector (``attr[lo:hi] = values[a:b]``), ``attr = float(values[a])`` for
-    a scalar; generated like the reads of :func:`_get_plan`."""
+    a scalar; generated like the reads of :func:`_get_plan`. The elements of a vector are
+    stored as given: fmi2SetReal gives floats (pythonfmu builds them from the C
+    doubles)."""
     runs: list[list] = []
     for a, slot in enumerate(slots):
         last = runs[-1] if runs else None
@@ -208,10 +215,11 @@ def _set_plan(slots: Sequence[_Slot]) -> Callable:
             continue
         lo = slot.index
         runs.append([slot.attr, lo, None if lo is None else lo + 1, a, a + 1])
-    if not all(r[0].isidentifier() and not keyword.iskeyword(r[0]) for r in runs):
+    if not all(_plain_name(r[0]) for r in runs):
         return partial(_write_runs, tuple(tuple(r) for r in runs))
-    lines = [f"s.{name} = float(v[{a}])" if lo is None else f"s.{name}[{lo}:{hi}] = v[{a}:{b}]"
-             for name, lo, hi, a, b in runs]
+    lines = [f"s.{name} = float(v[{a}])" if lo is None
+             else f"s.{name}[{lo}:{hi}] = v[{a}:{b}]"
+             for name, lo, hi, a, b in runs] or ["pass"]
     return _compiled("def write(s, v):\n    " + "\n    ".join(lines) + "\n", "write")
 
 
@@ -255,6 +263,7 @@ class CoopSlave(Fmi2Slave):
         self._parameter_names: list[str] = []  # the Real ones
         self._output_deps: dict[str, tuple[str, ...]] = {}
         self._state_names: list[str] = ["start_time", "initialized"]
+        self._flat_names: set[str] = set()  # declared vectors: lists of immutable values
         self._scalars: dict[str, list[str]] = {}
         # Fast fmi2GetReal/fmi2SetReal (see get_real): value reference -> where it lives,
         # and the compiled plan of every vr list seen so far.
@@ -341,6 +350,7 @@ class CoopSlave(Fmi2Slave):
             setattr(self, name, float(value))
         else:
             setattr(self, name, np.broadcast_to(np.asarray(value, dtype=float), (size,)).tolist())
+            self._flat_names.add(name)
         self._state_names.append(name)
 
     def add_parameter(self, name: str, value, unit: str | None, description: str,
@@ -381,6 +391,7 @@ class CoopSlave(Fmi2Slave):
             if len(values) != size:
                 raise ValueError(f"parameter {name}: {len(values)} defaults for size {size}")
             setattr(self, name, [str(v) for v in values])
+            self._flat_names.add(name)
         self._state_names.append(name)
         names = _scalar_names(name, size)
         for k, scalar in enumerate(names):
@@ -454,12 +465,18 @@ class CoopSlave(Fmi2Slave):
         )
         self._output_deps[name] = tuple(depends_on)
 
-    def add_state(self, *names: str) -> None:
-        """Declare internal attributes (integrators, RNG, memories) saved with the FMU state."""
+    def add_state(self, *names: str, flat: bool = False) -> None:
+        """Declare internal attributes (integrators, RNG, memories) saved with the FMU state.
+
+        ``flat``: each is a list of immutable values (floats, bools) whenever it is a list,
+        so that saving and restoring the state copies it by slicing, not deep.
+        """
         for name in names:
             if not hasattr(self, name):
                 raise AttributeError(f"add_state: attribute {name!r} must be assigned first")
             self._state_names.append(name)
+            if flat:
+                self._flat_names.add(name)
 
     # ------------------------------------------------------------------ logging
     def warn(self, msg: str) -> None:
@@ -520,12 +537,20 @@ class CoopSlave(Fmi2Slave):
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         """fmi2SetReal: write ``values`` to ``vrs`` (runs of a vector at once), mark stale.
 
+        ``values`` are floats, as fmi2SetReal passes them (a Python caller passing ints
+        or numpy scalars gets them back as such from :meth:`get_real`).
+
         Raises
         ------
         TypeError
             For an output (it has no setter) or a non-Real variable, naming it.
+        ValueError
+            When ``values`` and ``vrs`` differ in length.
         """
         key = tuple(vrs)
+        if len(values) != len(key):
+            raise ValueError(f"{self.modelName}: fmi2SetReal got {len(values)} values for "
+                             f"{len(key)} value references")
         guarded = self._set_guarded.get(key)
         if guarded is None:
             guarded = self._set_guarded[key] = not self._guarded_reals().isdisjoint(key)
@@ -720,12 +745,20 @@ class CoopSlave(Fmi2Slave):
         self._dirty = True
         return True
 
+    def _copy_state_value(self, name: str, value):
+        """A copy of one state attribute: a declared vector (a list of floats, bools or
+        strings) by slicing, anything else (generators, tables) deep."""
+        if type(value) is list and name in self._flat_names:
+            return value[:]
+        return copy.deepcopy(value)
+
     def _get_fmu_state(self):
-        return {name: copy.deepcopy(getattr(self, name)) for name in self._state_names}
+        return {name: self._copy_state_value(name, getattr(self, name))
+                for name in self._state_names}
 
     def _set_fmu_state(self, state):
         for name, value in state.items():
-            setattr(self, name, copy.deepcopy(value))
+            setattr(self, name, self._copy_state_value(name, value))
         self._dirty = True
         self.parameters_version += 1
 

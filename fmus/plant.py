@@ -32,7 +32,7 @@ class JointPlant(CoopSlave):
         self.x = [0.0] * n
         self.xd = [0.0] * n
         self.at_stop = [False] * n
-        self.add_state("x", "xd", "at_stop")
+        self.add_state("x", "xd", "at_stop", flat=True)
         self._factor_h = None
         self._factor_value = ([], [])
 

@@ -225,7 +225,7 @@ def waveform_function(kind: str, *, offset: float = 0.0, amplitude: float = 0.0,
     if kind == "table":
         if times is None or values is None:
             raise RoboticsError("waveform 'table' needs times and values")
-        xp, fp = list(times), list(values)
+        xp, fp = list(map(float, times)), list(map(float, values))
         return lambda t: _interp(t, xp, fp)
     raise RoboticsError(f"unknown waveform kind {kind!r}; expected one of {', '.join(KINDS)}")
 

@@ -460,17 +460,17 @@ def write_table(path, time, q6, q_nom, qd_nom) -> Path:
     return path
 
 
-#: Parsed tables of this process, by path: ``(mtime_ns, size, data)``. Every FMU module
+#: The last table parsed from each path: ``(the file's bytes, data)``. Every FMU module
 #: that takes its start values from the default table reads it while it is imported, so
 #: one host process would otherwise parse the same file once per FMU.
-_TABLES: dict[str, tuple[int, int, np.ndarray]] = {}
+_TABLES: dict[str, tuple[bytes, np.ndarray]] = {}
 
 
 def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Read a trajectory table (module docstring).
 
-    A file read before with the same modification time and size is not parsed again
-    (the arrays returned are fresh copies either way).
+    A file whose bytes equal those read last from the same path is not parsed again (the
+    arrays returned are fresh copies either way).
 
     Parameters
     ----------
@@ -491,16 +491,20 @@ def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     """
     path = Path(path)
     try:
-        info = path.stat()
+        raw = path.read_bytes()
         key = str(path.resolve())
-        cached = _TABLES.get(key)
-        if cached is not None and cached[:2] == (info.st_mtime_ns, info.st_size):
-            data = cached[2].copy()
-        else:
-            data = _parse_table(path, path.read_text(encoding="utf-8"))
-            _TABLES[key] = (info.st_mtime_ns, info.st_size, data.copy())
     except OSError as err:
         raise TableError(f"{path}: cannot read the trajectory table ({err.strerror})") from err
+    cached = _TABLES.get(key)
+    if cached is not None and cached[0] == raw:
+        data = cached[1].copy()
+    else:
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise TableError(f"{path}: the trajectory table is not UTF-8 text ({err})") from err
+        data = _parse_table(path, text)
+        _TABLES[key] = (raw, data.copy())
     return data[:, 0], data[:, 1:6], data[:, 6:12], data[:, 12:18]
 
 

@@ -235,13 +235,30 @@ def test_generated_reads_and_writes_equal_the_per_scalar_path(cls):
                 and s.vars[v].variability.name != "fixed"]
     rng = np.random.default_rng(3)
     for _ in range(20):
-        picks = rng.choice(reals, size=rng.integers(1, len(reals) + 1)).tolist()
-        assert s.get_real(picks) == Fmi2Slave.get_real(s, picks)
+        picks = rng.choice(reals, size=rng.integers(0, len(reals) + 1)).tolist()
+        got = s.get_real(picks)
+        assert got == Fmi2Slave.get_real(s, picks)
+        assert all(type(v) is float for v in got)
         if writable:
-            chosen = rng.permutation(writable)[:rng.integers(1, len(writable) + 1)].tolist()
+            chosen = rng.permutation(writable)[:rng.integers(0, len(writable) + 1)].tolist()
             values = rng.normal(size=len(chosen)).tolist()
             s.set_real(chosen, values)
             assert Fmi2Slave.get_real(s, chosen) == values
+            assert all(type(v) is float for v in s.get_real(chosen))
+            with pytest.raises(ValueError, match="values for"):
+                s.set_real(chosen, values + [0.0])
+
+
+def test_a_table_channel_gives_python_floats():
+    s = Signals(instance_name="t")
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    vr = {v.name: k for k, v in s.vars.items()}
+    s.set_string([vr["kind[1]"], vr["table[1]"]], ["table", "0:0;1:10"])
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 0.25)
+    value = s.get_real([vr["y[1]"]])
+    assert value == [2.5] and type(value[0]) is float
 
 
 def test_set_real_runs_and_refusals():

@@ -164,11 +164,13 @@ def test_load_table_reads_a_changed_file_again_and_returns_copies(tmp_path):
     q6[:] = 99.0  # the caller's arrays are its own: the next read is unchanged
     np.testing.assert_array_equal(load_table(path)[1], np.ones((1, 5)) * [[0], [1]])
     before = path.stat()
+    # The same size and modification time (as cp -p or a coarse clock leave them).
     path.write_text(",".join(TABLE_COLUMNS) + "\n" + row + "\n"
-                    + ",".join(["0.010"] + ["2"] * 17) + "\n")
-    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns + 1_000_000))
+                    + ",".join(["0.005"] + ["2"] * 17) + "\n")
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
+    assert path.stat().st_size == before.st_size
     t, q6, _, _ = load_table(path)
-    assert t.tolist() == [0.0, 0.01]
+    assert t.tolist() == [0.0, 0.005]
     assert q6[1].tolist() == [2.0] * 5
 
 

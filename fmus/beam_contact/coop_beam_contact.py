@@ -100,7 +100,7 @@ class BeamContact(CoopSlave):
                         depends_on=poses)
         self.set_units("dX", POSE_UNITS)
         self.rng = np.random.default_rng(self.seed)
-        self.noise_block: list[float] = []  # drawn from rng, not used yet from noise_pos
+        self.noise_block = np.empty(0)  # drawn from rng, not used yet from noise_pos
         self.noise_pos = 0
         self.noise = [0.0] * 6
         self.dX_prev = [0.0] * 6
@@ -117,8 +117,8 @@ class BeamContact(CoopSlave):
         self._partial_reading = [0.0] * 6
         self._rate_carries_over = False
         self._outputs_current = False
-        self.add_state("rng", "noise_block", "noise_pos", "noise", "dX_prev", "dX_held",
-                       "held_key", "h_prev", "clipped", "input_problem", "raw_reading")
+        self.add_state("rng", "noise_block", "noise_pos", "held_key", "h_prev", "input_problem")
+        self.add_state("noise", "dX_prev", "dX_held", "clipped", "raw_reading", flat=True)
 
     def check_parameters(self) -> None:
         """Finite values, non-negative stiffness/damping/noise, positive ranges and mass."""
@@ -137,7 +137,7 @@ class BeamContact(CoopSlave):
     def initialize(self) -> None:
         """Seed the noise, draw the first sample; no displacement history yet (rate 0)."""
         self.rng = np.random.default_rng(self.seed)
-        self.noise_block, self.noise_pos = [], 0
+        self.noise_block, self.noise_pos = np.empty(0), 0
         self.noise = self._draw_noise()
         self.dX_prev = [0.0] * 6
         self.dX_held = [0.0] * 6
@@ -305,9 +305,9 @@ class BeamContact(CoopSlave):
         """
         pos = self.noise_pos
         if pos + 6 > len(self.noise_block):
-            self.noise_block = self.rng.standard_normal(6 * NOISE_BLOCK).tolist()
+            self.noise_block = self.rng.standard_normal(6 * NOISE_BLOCK)
             pos = 0
-        z1, z2, z3, z4, z5, z6 = self.noise_block[pos:pos + 6]
+        z1, z2, z3, z4, z5, z6 = self.noise_block[pos:pos + 6].tolist()
         self.noise_pos = pos + 6
         s1, s2, s3, s4, s5, s6 = self.noise_std
         return [z1 * s1, z2 * s2, z3 * s3, z4 * s4, z5 * s5, z6 * s6]

@@ -153,7 +153,8 @@ class ForceControllerBase(CoopSlave):
         self.last_q_ref = [0.0] * N_DOF
         self.last_qd_ref = [0.0] * N_DOF
         self.chain_error = ""
-        self.add_state("law_state", "filter_state", "last_q_ref", "last_qd_ref", "chain_error")
+        self.add_state("law_state", "filter_state", "last_q_ref", "last_qd_ref", flat=True)
+        self.add_state("chain_error")
         self._gains = None
         self._measured_key = None
         self._measured_value = [0.0] * N_DOF
