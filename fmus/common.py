@@ -185,7 +185,7 @@ def _get_plan(slots: Sequence[_Slot]) -> tuple:
     else:
         items = [f"s.{slot.attr}[{slot.index}]" if slot.index is not None
                  else f"float(s.{slot.attr})" for slot in slots]
-    return refresh, _compiled(f"lambda s: [{', '.join(items)}]")
+    return refresh, _compiled("read(s)", [f"return [{', '.join(items)}]"])
 
 
 def _plain_name(name: str) -> bool:
@@ -220,7 +220,7 @@ def _set_plan(slots: Sequence[_Slot]) -> Callable:
     lines = [f"s.{name} = float(v[{a}])" if lo is None
              else f"s.{name}[{lo}:{hi}] = v[{a}:{b}]"
              for name, lo, hi, a, b in runs] or ["pass"]
-    return _compiled("def write(s, v):\n    " + "\n    ".join(lines) + "\n", "write")
+    return _compiled("write(s, v)", lines)
 
 
 def _write_runs(runs: tuple, slave, values) -> None:
@@ -231,13 +231,11 @@ def _write_runs(runs: tuple, slave, values) -> None:
             getattr(slave, name)[lo:hi] = values[a:b]
 
 
-def _compiled(source: str, name: str | None = None) -> Callable:
-    """The function of ``source`` (a lambda expression, or a ``def name``), compiled."""
-    if name is None:
-        return eval(source, {"float": float})  # noqa: S307 - source built above
+def _compiled(signature: str, lines: list[str]) -> Callable:
+    """The function ``def <signature>:`` with the body ``lines``, compiled."""
     namespace = {"float": float}
-    exec(source, namespace)  # noqa: S102 - source built above
-    return namespace[name]
+    exec(f"def {signature}:\n    " + "\n    ".join(lines) + "\n", namespace)  # noqa: S102
+    return namespace[signature.partition("(")[0]]
 
 
 class CoopSlave(Fmi2Slave):

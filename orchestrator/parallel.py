@@ -324,19 +324,11 @@ class _Worker:
         return out
 
     def collect(self, timeout: float | None = None) -> None:
-        """Read the replies of every request sent before; raise the first failure's."""
-        first = None
-        while self.pending:
-            try:
-                self._value(self._recv(timeout))
-            except WorkerError as exc:
-                first = first or exc
-            except SimulationError as exc:
-                if self.dead is not None:
-                    raise
-                first = first or exc
-        if first is not None:
-            raise first
+        """Read the replies of every request sent before; raise the first failure's (the
+        worker's death first of all)."""
+        outcomes = [o for o in self.outcomes(timeout) if o is not None]
+        if outcomes:
+            raise outcomes[-1] if self.dead is not None else outcomes[0]
 
     def request(self, *message, during: str = "", timeout: float | None = None):
         """Send one request and return its reply's value; raise what the worker raised
