@@ -883,7 +883,10 @@ def ik(T, q_near, limits=JOINT_LIMITS) -> np.ndarray:
     ``2 pi`` toward ``q_near`` as far as the joint limits allow (joints 4 and 6 span more than
     one turn), and the solution with the smallest Euclidean joint-space distance
     ``||q - q_near||`` is returned. At a wrist singularity the split of the free rotation
-    between joints 4 and 6 is the one nearest to ``q_near`` (see :func:`ik_all`).
+    between joints 4 and 6 is the one nearest to ``q_near`` (see :func:`ik_all`). At an arm
+    singularity (wrist centre within :data:`ARM_SINGULAR_TOL` of the joint 1 axis) joint 1
+    is set to 0 as in the thesis (2.1.2), not to ``q_near[0]``: the solution is exact but
+    joints 1, 4 and 6 may jump although ``q_near`` itself solves the pose.
 
     Parameters
     ----------

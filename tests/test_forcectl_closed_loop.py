@@ -52,7 +52,14 @@ def test_impedance_settles_at_the_compliance_it_promises():
 
 def test_impedance_ignores_f_ref():
     run = simulate_spring_contact(ImpedanceGains.create(), F_REF, 0.2)
-    np.testing.assert_allclose(run["F"], 0.0, atol=1e-12)
+    without = simulate_spring_contact(ImpedanceGains.create(), np.zeros(6), 0.2)
+    for name in ("F", "F_est", "X_mod", "q"):
+        np.testing.assert_array_equal(run[name], without[name], err_msg=name)
+    # With the spring at rest at the nominal pose the wrench is the rounding of the poses
+    # (FK, IK: a few units in the last place of the 1-2 m reach) times the stiffness; the
+    # platform's libm and numpy decide the last bits, so the bound is 32 eps (7e-15 m).
+    peak = np.abs(run["F"]).max(axis=0)
+    assert np.all(peak <= K_ENV * 32 * np.finfo(float).eps), f"peak |F| {peak} N, N.m"
 
 
 def test_inactive_dof_keeps_its_contact_force():
