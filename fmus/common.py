@@ -732,8 +732,10 @@ class CoopSlave(Fmi2Slave):
             self.error(f"{self.modelName}: input {bad} is not finite; step at t = "
                        f"{current_time} refused")
             return False
-        if not step_size > 0.0:
-            self.error(f"{self.modelName}: communication step size {step_size} s is not positive")
+        if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
+            self.error(f"{self.modelName}: communication step from t = {current_time} s by "
+                       f"{step_size} s refused: the step size must be positive and both "
+                       "finite")
             return False
         try:
             self.advance(float(current_time), float(step_size))

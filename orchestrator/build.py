@@ -465,7 +465,28 @@ def _remove_unpacked() -> None:
         shutil.rmtree(root, ignore_errors=True)
 
 
-def unpacked_fmu(fmu: str | Path, model: ModelInfo) -> Path:
+def _check_resource_uri(folder: Path, fmu: Path, component: str) -> Path:
+    """``folder``, unless it holds a pythonfmu FMU whose resource URI pythonfmu misreads.
+
+    fmpy passes ``file:`` URIs percent-encoded (``Path.as_uri``); pythonfmu 0.7 decodes
+    only ``%20`` of them, does not find a folder whose path needs another escape (``+``,
+    ``#``, ``%``, a non-ASCII letter ...) and then crashes the process in
+    ``fmi2Instantiate`` instead of failing it. Such an FMU (``resources/slavemodule.txt``
+    marks pythonfmu's) is refused with a :class:`PackageError` before it is loaded.
+    """
+    uri = (folder / "resources").as_uri()
+    if "%" in uri.replace("%20", "") and (folder / "resources" / "slavemodule.txt").is_file():
+        who = f"component {component!r}: " if component else ""
+        raise PackageError(
+            f"{who}{fmu}: a pythonfmu FMU cannot run from {folder}: its resource URI {uri} "
+            "needs percent escapes other than %20, which pythonfmu does not decode (the "
+            "FMU would crash the process in fmi2Instantiate); use a folder whose path has "
+            "only ASCII letters, digits, spaces and - _ . ~ / (the orchestrator extracts "
+            "FMUs under TMPDIR)")
+    return folder
+
+
+def unpacked_fmu(fmu: str | Path, model: ModelInfo, component: str = "") -> Path:
     """The extracted folder of an FMU, extracted once per process and content.
 
     A Python (pythonfmu) FMU imports its modules from its ``resources`` folder into the
@@ -473,11 +494,12 @@ def unpacked_fmu(fmu: str | Path, model: ModelInfo) -> Path:
     later instance of the same FMU reuses them, and crashes the process if their folder has
     been deleted in between. So every distinct FMU (by SHA-256 of the file) is extracted
     once into a process-wide folder that is removed only when the process exits. An FMU
-    given as a folder is used in place.
+    given as a folder is used in place. A pythonfmu FMU in a folder whose path pythonfmu
+    cannot decode is refused, naming ``component`` (:func:`_check_resource_uri`).
     """
     fmu = Path(fmu)
     if fmu.is_dir():
-        return fmu
+        return _check_resource_uri(fmu, fmu, component)
     if not C_IDENTIFIER.fullmatch(model.model_identifier or ""):
         # It names the extraction folder and the library fmpy loads: no path in it.
         raise PackageError(f"{fmu.name}: modelIdentifier {model.model_identifier!r} is not a "
@@ -496,7 +518,7 @@ def unpacked_fmu(fmu: str | Path, model: ModelInfo) -> Path:
         except BaseException:
             shutil.rmtree(target, ignore_errors=True)
             raise
-    return _UNPACKED[digest]
+    return _check_resource_uri(_UNPACKED[digest], fmu, component)
 
 
 def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None,
@@ -547,7 +569,7 @@ def instantiate(config: SystemConfig, models: dict[str, ModelInfo] | None = None
             try:
                 fmu = Path(config.components[name].fmu)
                 model = (models or {}).get(name) or read_model_info(fmu)
-                where = unpacked_fmu(fmu, model)
+                where = unpacked_fmu(fmu, model, name)
                 if processes[name]:
                     slaves[name] = pool.proxy(processes[name], name, model, where,
                                               logging_on=logging_on, release_gil=release_gil)

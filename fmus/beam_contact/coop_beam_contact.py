@@ -10,12 +10,35 @@ import math
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError, exact_key
-from robotics import irb6, irb2000, wrench
-from robotics.cell import BEAM_LENGTH, GRASP_ROTATION, IRB2000_BASE_POSITION, IRB2000_BASE_YAW
-from robotics.errors import RoboticsError
-from robotics.frames import inv_transform, quat_from_rot, rot_z, rows_from_quat, transform
-from robotics.trajectory import load_table
+import fmus
+
+# Before the other imports of the project: its packages may come from another FMU (see
+# fmus/__init__.py); the data is read from this FMU's own bundle.
+_ROOT = fmus.own_bundle(__file__)
+
+from fmus.common import (  # noqa: E402
+    POSE_UNITS,
+    WRENCH_UNITS,
+    CoopSlave,
+    InvalidParameterError,
+    exact_key,
+)
+from robotics import irb6, irb2000, wrench  # noqa: E402
+from robotics.cell import (  # noqa: E402
+    BEAM_LENGTH,
+    GRASP_ROTATION,
+    IRB2000_BASE_POSITION,
+    IRB2000_BASE_YAW,
+)
+from robotics.errors import RoboticsError  # noqa: E402
+from robotics.frames import (  # noqa: E402
+    inv_transform,
+    quat_from_rot,
+    rot_z,
+    rows_from_quat,
+    transform,
+)
+from robotics.trajectory import load_table  # noqa: E402
 
 #: Pose of the TCP in the JR3 sensor frame: fixed (Table 2.1, TCP row: 281 mm along z).
 T_SENSOR_TCP = inv_transform(irb2000.fk_sensor(np.zeros(6))) @ irb2000.fk(np.zeros(6))
@@ -30,7 +53,7 @@ NOISE_BLOCK = 128
 def _default_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Consistent default input poses: the IRB 6 at the first row of the default trajectory,
     the IRB 2000 TCP exactly at the beam end (dX = 0)."""
-    T6 = irb6.fk(load_table()[1][0])
+    T6 = irb6.fk(load_table(fmus.default_table(_ROOT))[1][0])
     T_world_base = transform(rot_z(IRB2000_BASE_YAW), IRB2000_BASE_POSITION)
     Tb = inv_transform(T_world_base) @ wrench.beam_end_pose(T6, BEAM_LENGTH)
     return T6[:3, 3], quat_from_rot(T6[:3, :3]), Tb[:3, 3], quat_from_rot(Tb[:3, :3])

@@ -22,6 +22,7 @@ import math
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Variability
 
+import fmus
 from fmus.common import POSE_UNITS, WRENCH_UNITS, CoopSlave, InvalidParameterError, exact_key
 from robotics import irb2000
 from robotics.errors import RoboticsError
@@ -52,7 +53,7 @@ def _input_starts() -> tuple[list[float], list[float], list[float]]:
     gravity parameters (offsets + end-effector gravity, thesis 5.3). A controller run on
     its own with these inputs holds ``F_est = 0`` and ``q_ref = q_nom``; all-zero inputs
     would put the IRB 2000 at its wrist singularity (q5 = 0)."""
-    _, _, q_nom, qd_nom = load_table()
+    _, _, q_nom, qd_nom = load_table(fmus.default_table(fmus.own_bundle(__file__)))
     q0 = q_nom[0].tolist()
     gravity = gravity_wrench_sensor_floats(irb2000.fk_rows(q0, "S")[8:11], EE_MASS,
                                            EE_COG.tolist())

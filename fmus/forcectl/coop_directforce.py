@@ -5,16 +5,11 @@ Equations and variables: ``fmus/forcectl/README.md``; laws: :mod:`robotics.force
 
 from __future__ import annotations
 
-import os
-
 import fmus
 
-# In a host process the package ``fmus`` may already come from another FMU of the
-# project, whose bundle has no ``fmus/forcectl``: add this FMU's own copy to the package
-# path, so ``fmus.forcectl.base`` is the one bundled here (never a checkout's or missing).
-_OWN_FMUS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmus")
-if os.path.isdir(_OWN_FMUS) and _OWN_FMUS not in fmus.__path__:
-    fmus.__path__.append(_OWN_FMUS)
+# Before the other imports of the project: its packages may come from another FMU (see
+# fmus/__init__.py); the data is read from this FMU's own bundle.
+_ROOT = fmus.own_bundle(__file__)
 
 from fmus.forcectl.base import ForceControllerBase  # noqa: E402
 from robotics.forcectl import (  # noqa: E402

@@ -10,11 +10,17 @@ import math
 
 from pythonfmu import DefaultExperiment
 
-from fmus.common import InvalidParameterError
-from fmus.plant import JointPlant
-from robotics import irb2000
-from robotics.plant import first_order_step_floats, saturate_floats
-from robotics.trajectory import load_table
+import fmus
+
+# Before the other imports of the project: its packages may come from another FMU (see
+# fmus/__init__.py); the data is read from this FMU's own bundle.
+_ROOT = fmus.own_bundle(__file__)
+
+from fmus.common import InvalidParameterError  # noqa: E402
+from fmus.plant import JointPlant  # noqa: E402
+from robotics import irb2000  # noqa: E402
+from robotics.plant import first_order_step_floats, saturate_floats  # noqa: E402
+from robotics.trajectory import load_table  # noqa: E402
 
 N = 6
 #: Default joint time constant, s. The thesis gives none (chapter 5: "first order
@@ -22,7 +28,7 @@ N = 6
 T_DEFAULT = 0.03
 #: Default initial joints: the first row of the bundled default trajectory table, so the
 #: robot starts where the default Trajectory FMU starts.
-Q0_DEFAULT = load_table()[2][0].tolist()
+Q0_DEFAULT = load_table(fmus.default_table(_ROOT))[2][0].tolist()
 
 
 class IRB2000(JointPlant):

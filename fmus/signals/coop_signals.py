@@ -10,9 +10,15 @@ from collections.abc import Callable
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-from fmus.common import CoopSlave, InvalidParameterError
-from robotics.errors import RoboticsError
-from robotics.signals import KINDS, parse_table, waveform_function
+import fmus
+
+# Before the other imports of the project: its packages may come from another FMU (see
+# fmus/__init__.py); the data is read from this FMU's own bundle.
+_ROOT = fmus.own_bundle(__file__)
+
+from fmus.common import CoopSlave, InvalidParameterError  # noqa: E402
+from robotics.errors import RoboticsError  # noqa: E402
+from robotics.signals import KINDS, parse_table, waveform_function  # noqa: E402
 
 N_CHANNELS = 6
 

@@ -12,12 +12,18 @@ from pathlib import Path
 import numpy as np
 from pythonfmu import DefaultExperiment
 
-import robotics
-from fmus.common import CoopSlave, InvalidParameterError
-from robotics.errors import RoboticsError
+import fmus
 
-#: The bundled default table (travels with ``robotics/`` into the FMU's resources).
-DEFAULT_TABLE = Path(robotics.__file__).resolve().parent / "data" / "default_trajectory.csv"
+# Before the other imports of the project: its packages may come from another FMU (see
+# fmus/__init__.py); the data is read from this FMU's own bundle.
+_ROOT = fmus.own_bundle(__file__)
+
+from fmus.common import CoopSlave, InvalidParameterError  # noqa: E402
+from robotics.errors import RoboticsError  # noqa: E402
+
+#: The default table bundled in this FMU (``resources/robotics/data``), never through the
+#: package ``robotics``, which may come from another FMU's (possibly deleted) folder.
+DEFAULT_TABLE = fmus.default_table(_ROOT)
 
 
 class Trajectory(CoopSlave):
@@ -44,19 +50,8 @@ class Trajectory(CoopSlave):
         self._rows: list[list[float]] = []
 
     def table_path(self) -> Path:
-        """The file to load: ``table_file``, else the default bundled in this FMU.
-
-        The default is looked up in this FMU's own ``resources`` folder, not through the
-        ``robotics`` package: in a host process ``robotics`` is shared through
-        ``sys.modules`` and may come from another FMU's (possibly deleted) folder.
-        """
-        if self.table_file:
-            return Path(self.table_file)
-        if self.resources:
-            own = Path(self.resources) / "robotics" / "data" / DEFAULT_TABLE.name
-            if own.is_file():
-                return own
-        return DEFAULT_TABLE
+        """The file to load: ``table_file``, else the default bundled in this FMU."""
+        return Path(self.table_file) if self.table_file else DEFAULT_TABLE
 
     def initialize(self) -> None:
         """Load the table; a missing or malformed file fails naming the file and line."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from ctypes import byref
 from pathlib import Path
 
@@ -17,6 +18,14 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fmus.build import class_name, discover
+
+#: Message list of each runner, by the componentEnvironment of its callbacks.
+_MESSAGES: dict[int, list[tuple[int, str]]] = {}
+_KEYS = itertools.count(1)
+
+
+def _logger(env, _name, status, _category, message):
+    _MESSAGES.setdefault(env or 0, []).append((status, message.decode("utf-8")))
 
 #: Model name -> slave script, for every FMU of the project.
 SCRIPTS = {class_name(s) or s.stem: s for s in discover()}
@@ -41,12 +50,13 @@ class FmuRunner:
         self.md = read_model_description(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.messages: list[tuple[int, str]] = []
-
-        def logger(_env, _name, status, _category, message):
-            self.messages.append((status, message.decode("utf-8")))
-
+        # fmpy's logger proxy keeps one Python logger per process (the last one given):
+        # every runner's callbacks name their message list by componentEnvironment.
+        self._key = next(_KEYS)
+        _MESSAGES[self._key] = self.messages
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.componentEnvironment = self._key
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(_logger)
         from fmpy import calloc, free
 
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

@@ -366,3 +366,54 @@ def test_do_step_outside_step_complete_is_refused(open_fmu, model):
     with pytest.raises(FMICallException):
         late.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
     assert any("after fmi2Terminate refused" in text for _, text in late.messages)
+
+
+@pytest.mark.parametrize("model", ["IRB6", "BeamContact", "Signals", "Trajectory", "Admittance"])
+@pytest.mark.parametrize("h", [0.0, -0.01, math.inf, math.nan])
+def test_a_step_size_that_is_not_positive_and_finite_is_refused(open_fmu, model, h):
+    # FMI 2.0, 4.2.2: fmi2DoStep needs communicationStepSize > 0; an infinite one has no
+    # end time. Refused like every bad step (fmi2Discard, pythonfmu has no fmi2Error),
+    # before the state moves: the next proper step is the one a fresh instance takes.
+    fmu = open_fmu(model, "bad")
+    reference = open_fmu(model, "reference")
+    for runner in (fmu, reference):
+        runner.init(_start(model, None) if model != "Trajectory" else {})
+    with pytest.raises(FMICallException) as err:
+        fmu.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+    assert err.value.status == 2
+    assert any(f"by {h} s refused: the step size must be positive" in text
+               for _, text in fmu.messages), (fmu.messages, reference.messages)
+    fmu.step(0.001)
+    reference.step(0.001)
+    outputs = fmu.outputs()
+    assert fmu.get(*outputs) == reference.get(*outputs)
+
+
+_SEQUENCE = """
+import shutil, sys, tempfile
+from fmpy import extract, simulate_fmu
+for fmu in sys.argv[1:]:
+    folder = extract(fmu, tempfile.mkdtemp())
+    result = simulate_fmu(folder, stop_time=0.05)
+    print(fmu, len(result), flush=True)
+    shutil.rmtree(folder)  # as simulate_fmu(fmu) does with its own extraction
+from orchestrator.process import exit_process
+exit_process(0)
+"""
+
+
+@pytest.mark.parametrize("order", [
+    ["Signals", "IRB6", "IRB2000", "BeamContact", "DirectForce", "Admittance", "Trajectory"],
+    ["Trajectory", "IRB2000", "Impedance", "IRB6", "BeamContact"],
+])
+def test_each_fmu_reads_its_own_bundle_when_an_earlier_ones_folder_is_gone(fmu_path, order):
+    # Every FMU bundles robotics/ and fmus/, shared in the host through sys.modules by
+    # the first FMU that imports them; an FMU instantiated after that FMU's folder was
+    # deleted still finds the modules it imports first and its default trajectory table.
+    import subprocess
+
+    paths = [str(fmu_path(model)) for model in order]
+    done = subprocess.run([sys.executable, "-c", _SEQUENCE, *paths], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr[-3000:]
+    assert [line.split()[0] for line in done.stdout.splitlines()] == paths, done.stdout

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -128,3 +129,28 @@ def test_progress_bar_only_on_a_terminal(tmp_path, test_fmus, monkeypatch):
     assert main(["run", str(ssp), "--step-size", "0.001", "-o", str(tmp_path / "t.csv"),
                  "-q", "--no-progress"]) == 0
     assert quiet.getvalue() == ""
+
+
+@pytest.mark.parametrize("folder", ["a+b", "caf\u00e9", "x#1"])
+def test_a_pythonfmu_fmu_under_a_path_pythonfmu_cannot_decode_is_an_error(tmp_path, test_fmus,
+                                                                         folder):
+    # fmpy percent-encodes the resource URI; pythonfmu 0.7 decodes only %20 and crashed
+    # the process (SIGSEGV in fmi2Instantiate) for any other escape in the FMUs' path.
+    ssp = integrator_chain(tmp_path, test_fmus)
+    tmp = tmp_path / folder
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp))
+    done = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(ssp),
+                           "--step-size", "0.01", "-o", str(tmp_path / "m.csv")],
+                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert done.returncode == 1, done.stderr
+    assert "component 'src': " in done.stderr
+    assert "needs percent escapes other than %20" in done.stderr
+    assert "Traceback" not in done.stderr
+    spaced = tmp_path / "with space"  # %20 is decoded: runs
+    spaced.mkdir()
+    done = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(ssp),
+                           "--step-size", "0.01", "-o", str(tmp_path / "m.csv")],
+                          capture_output=True, text=True, cwd=tmp_path,
+                          env=dict(os.environ, TMPDIR=str(spaced)))
+    assert done.returncode == 0, done.stderr
