@@ -15,7 +15,8 @@ For each script the build
    ``fmus/__init__.py`` + ``fmus/common.py`` and of the non-``coop_`` modules of the
    script's own folder (support code shared by the FMUs of that folder), without caches;
 2. runs ``python -m pythonfmu build --handle-state`` on it in a fresh interpreter, with the
-   FMU's ``README.md`` as ``documentation/``; the slave's :meth:`fmus.common.CoopSlave.to_xml`
+   FMU's ``README.md`` as ``documentation/`` (and as text in ``documentation/index.html``,
+   the entry point FMI 2.0 names); the slave's :meth:`fmus.common.CoopSlave.to_xml`
    already writes units, descriptions and the complete ModelStructure;
 3. normalizes the archive: drops pythonfmu's ``__pycache__``/``*.pyc``, removes the
    ``generationDateAndTime`` attribute, derives the GUID from a SHA-256 of the content,
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import html
 import os
 import re
 import shutil
@@ -113,6 +115,17 @@ def _stage(stage: Path, script: Path) -> list[Path]:
             if not src.name.startswith("coop_"):
                 shutil.copy(src, dst / src.name)
     return [stage / "robotics", stage / "fmus"]
+
+
+def documentation_index(readme: str) -> str:
+    """``documentation/index.html``, the entry point FMI 2.0 (2.3) names: the FMU's README
+    (Markdown) as preformatted text, titled by its first heading."""
+    first = next((line.lstrip("# ").strip() for line in readme.splitlines()
+                  if line.startswith("#")), "FMU")
+    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+            f"<title>{html.escape(first)}</title>\n</head>\n<body>\n"
+            f"<pre style=\"white-space: pre-wrap\">{html.escape(readme)}</pre>\n"
+            "</body>\n</html>\n")
 
 
 def _normalized_xml(data: bytes) -> bytes:
@@ -213,6 +226,8 @@ def build_one(script: Path, out: Path) -> Path:
         if readme.is_file():
             doc.mkdir()
             shutil.copy(readme, doc / "README.md")
+            (doc / "index.html").write_text(documentation_index(readme.read_text("utf-8")),
+                                            encoding="utf-8", newline="\n")
             cmd += ["--doc", str(doc)]
         cmd += [str(p) for p in project]
         env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONDONTWRITEBYTECODE="1")

@@ -212,6 +212,17 @@ def test_build_is_byte_identical(fmu_path, tmp_path):
         assert "resources/robotics/wrench.py" in names
         assert "resources/fmus/common.py" in names
         assert "documentation/README.md" in names
+        # FMI 2.0, 2.3: documentation/index.html is the entry point; it shows the README.
+        from html.parser import HTMLParser
+
+        page = zf.read("documentation/index.html").decode("utf-8")
+        readme = zf.read("documentation/README.md").decode("utf-8")
+        texts = []
+        parser = HTMLParser(convert_charrefs=True)
+        parser.handle_data = texts.append
+        parser.feed(page)
+        assert readme in "".join(texts)
+        assert f"<title>{readme.splitlines()[0].lstrip('# ')}</title>" in page
 
 
 def test_nan_input_is_discard_naming_the_input(open_fmu):
