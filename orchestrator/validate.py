@@ -16,7 +16,9 @@ whose end declares a different unit the value is converted (unless that connecti
 ``suppressUnitConversion="true"``), then the hop's LinearTransformation is applied
 (``ssc:LinearTransformation`` documentation: unit conversion first).
 
-A component connector without a unit takes the unit of its FMU variable. A unit name
+A component connector without a unit takes the unit of its FMU variable; one that
+names another unit than its variable is converted at the FMU (into an input from the
+connector's unit, out of an output to it). A unit name
 is looked up in the SSD ``Units``, then in the FMU's ``UnitDefinitions``; two
 different names that cannot be looked up are a problem, as are units whose base-unit
 exponents differ.
@@ -28,6 +30,7 @@ Chains that start at a system connector not fed by any FMU output (e.g. a top-le
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from urllib.parse import quote
@@ -495,28 +498,66 @@ def _endpoint_unit(flat: Flat, key: Key, connector: ConnectorDef | None) -> str 
     return variable_unit(found[1]) if found else None
 
 
+def _unit_map(flat: Flat, unit: str, to_unit: str, keys: Sequence[Key],
+              ) -> tuple[tuple[float, float], str | None]:
+    """Affine conversion ``unit -> to_unit`` (names looked up in the SSD and in the FMUs
+    of the component ``keys``), and a problem text or None."""
+    comps = [flat.components.get(k[1]) for k in keys if k[0] == "c"]
+    u_from = next((u for u in (flat.unit(unit, c) for c in comps + [None]) if u), None)
+    u_to = next((u for u in (flat.unit(to_unit, c) for c in comps + [None]) if u), None)
+    missing = [n for n, u in ((unit, u_from), (to_unit, u_to)) if u is None]
+    if missing:
+        return (1.0, 0.0), (f"unit {missing[0]!r} is not defined (neither in the SSD "
+                            "<Units> nor in the FMU's UnitDefinitions)")
+    try:
+        return conversion(u_from, u_to), None
+    except UnitError as exc:
+        return (1.0, 0.0), f"incompatible units: {exc}"
+
+
+def _fmu_boundary(flat: Flat, key: Key, connector: ConnectorDef | None, into_fmu: bool,
+                  ) -> tuple[tuple[float, float], str | None]:
+    """Conversion between a component connector's declared unit and its FMU variable's.
+
+    A connector may name another unit than the variable it stands for (``deg`` for a
+    variable in ``rad``): the value is converted where it enters the FMU (connector ->
+    variable) or leaves it (variable -> connector). The identity (no problem) when either
+    declares no unit or both name the same one."""
+    found = flat.variable(key)
+    own = variable_unit(found[1]) if found else None
+    declared = connector.unit if connector is not None else None
+    if own is None or declared is None or own == declared:
+        return (1.0, 0.0), None
+    affine, problem = (_unit_map(flat, declared, own, [key]) if into_fmu
+                       else _unit_map(flat, own, declared, [key]))
+    if problem:
+        problem = (f"connector unit {declared!r} and the FMU variable's unit {own!r}: "
+                   f"{problem}")
+    return affine, problem
+
+
 def _hop(flat: Flat, edge: Edge, unit: str | None,
          ) -> tuple[tuple[float, float], str | None, str | None]:
-    """Affine map and resulting unit of one hop; third item is a problem text or None."""
+    """Affine map and resulting unit of one hop; third item is a problem text or None.
+
+    The map ends in the unit of the end's connector; at an FMU variable, in the
+    variable's own unit (:func:`_fmu_boundary`)."""
     end_unit = _endpoint_unit(flat, edge.end, edge.end_connector)
     affine = (1.0, 0.0)
     conn = edge.definition
     if end_unit is not None and unit is not None and end_unit != unit \
             and not conn.suppress_unit_conversion:
-        comps = [flat.components.get(k[1]) for k in (edge.start, edge.end) if k[0] == "c"]
-        u_from = next((u for u in (flat.unit(unit, c) for c in comps + [None]) if u), None)
-        u_to = next((u for u in (flat.unit(end_unit, c) for c in comps + [None]) if u), None)
-        missing = [n for n, u in ((unit, u_from), (end_unit, u_to)) if u is None]
-        if missing:
-            return affine, end_unit, (f"unit {missing[0]!r} is not defined (neither in the "
-                                      f"SSD <Units> nor in the FMU's UnitDefinitions)")
-        try:
-            affine = conversion(u_from, u_to)
-        except UnitError as exc:
-            return affine, end_unit, f"incompatible units: {exc}"
+        affine, problem = _unit_map(flat, unit, end_unit, [edge.start, edge.end])
+        if problem:
+            return affine, end_unit, problem
     t = conn.transformation
     if isinstance(t, LinearMap):
         affine = compose(affine, (t.factor, t.offset))
+    if edge.end[0] == "c":
+        into, problem = _fmu_boundary(flat, edge.end, edge.end_connector, into_fmu=True)
+        if problem:
+            return affine, end_unit, problem
+        affine = compose(affine, into)
     return affine, end_unit if end_unit is not None else unit, None
 
 
@@ -528,6 +569,7 @@ def endpoint_name(key: Key) -> str:
 
 
 def trace(flat: Flat, start: Key, start_unit: str | None,
+          start_map: tuple[float, float] = (1.0, 0.0),
           ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple]]:
     """Follow connections from ``start`` through system connectors to FMU variables.
 
@@ -539,6 +581,9 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
         Endpoint to start at.
     start_unit : str or None
         Unit of the value at ``start``.
+    start_map : (factor, offset), optional
+        Affine map applied to the value before the first hop (an FMU output's conversion
+        to its connector's unit).
 
     Returns
     -------
@@ -548,7 +593,7 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
         ``ssc:*MappingTransformation`` of the hops with their locations, in order.
     """
     results = []
-    stack = [(start, start_unit, (1.0, 0.0), [], frozenset([start]), ())]
+    stack = [(start, start_unit, start_map, [], frozenset([start]), ())]
     while stack:
         key, unit, affine, problems, seen, maps = stack.pop()
         for edge in flat.out_edges(key):
@@ -679,7 +724,11 @@ def connections(flat: Flat) -> list[Connection]:
                              f"variable (it must be an output or a parameter)")
             continue
         unit = _endpoint_unit(flat, start, first.start_connector)
-        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit):
+        out_map, problem = _fmu_boundary(flat, start, first.start_connector, into_fmu=False)
+        if problem:
+            flat.problem(first.definition.location, f"{start_name}: {problem}")
+            continue
+        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit, out_map):
             end_name = endpoint_name(end)
             for p in problems:
                 flat.problems.append((_line_of(p), p))

@@ -88,6 +88,16 @@ def test_external_ssm_renames_and_transforms(make_package):
         {"g": {"k": 21.0}}
 
 
+def test_one_mapping_source_feeds_every_target_it_is_mapped_to(make_package):
+    ssv = w.parameter_set(real("gain", 2.0), root=True)
+    ssm = w.parameter_mapping(w.mapping_entry("gain", "g.k"),
+                              w.mapping_entry("gain", "h.k", w.linear(3.0)), root=True)
+    text = w.ssd(w.system("root", [gain("g"), gain("h")], params=w.bindings(
+        w.binding(source="p.ssv", mapping_source="m.ssm"))))
+    assert params_of(make_package, text, extra={"p.ssv": ssv, "m.ssm": ssm}) == \
+        {"g": {"k": 2.0}, "h": {"k": 6.0}}
+
+
 def test_inline_mapping_after_prefix(make_package):
     mapping = w.parameter_mapping(w.mapping_entry("g.gain", "g.k"))
     text = w.ssd(w.system("root", [gain("g")], params=w.bindings(
@@ -129,6 +139,16 @@ def test_real_value_in_mm_is_converted_to_the_fmu_unit(make_package, gain_in_m):
         inline(real("k", 250.0, unit="mm"))))]), unit_defs=UNITS)
     assert params_of(make_package, text, extra={R + "GainM.fmu": gain_in_m}) == \
         {"g": {"k": pytest.approx(0.25)}}
+
+
+def test_a_value_for_a_variable_without_unit_takes_its_connectors_unit(make_package,
+                                                                       test_fmus):
+    # Gain's k has no unit in its FMU; its connector says m: 250 mm arrive as 0.25, as a
+    # connection into that connector would deliver them.
+    text = w.ssd(w.system("root", [w.component(
+        "g", R + "Gain.fmu", w.connector("k", "parameter", unit="m"),
+        params=w.bindings(inline(real("k", 250.0, unit="mm"))))]), unit_defs=UNITS)
+    assert params_of(make_package, text, fmus=["Gain"]) == {"g": {"k": pytest.approx(0.25)}}
 
 
 def test_ssv_units_and_suppressed_conversion(make_package, gain_in_m):

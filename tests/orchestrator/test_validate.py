@@ -186,6 +186,34 @@ def test_fmu_units_apply_when_connectors_declare_none(patch_md, make_package, te
     assert c.factor == pytest.approx(1e-3)
 
 
+def test_a_connector_unit_other_than_its_fmu_variables_is_converted_at_the_fmu(
+        patch_md, make_package, test_fmus, tmp_path):
+    # a.y is in m in its FMU but its connector says mm; b.u is in m in its FMU but its
+    # connector says km. The value leaves a in m (x 1e3 to the connector's mm), goes mm
+    # -> km on the connection (x 1e-6), and enters b in m (x 1e3): 1 m arrives as 1 m.
+    metres = tmp_path / "GainM.fmu"
+    shutil.copy(test_fmus["Gain"], metres)
+    patch_md(metres, units={"y": "m", "u": "m"})
+    units = w.units(("m", {"m": 1}), ("mm", {"m": 1, "factor": 0.001}),
+                    ("km", {"m": 1, "factor": 1000.0}), ("s", {"s": 1}))
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainM.fmu", w.connector("y", "output", unit="mm")),
+        w.component("b", R + "GainM.fmu", w.connector("u", "input", unit="km"))],
+        [w.connection("a.y", "b.u", w.linear(factor=2.0))]), unit_defs=units)
+    [c] = load(make_package({"SystemStructure.ssd": text, R + "GainM.fmu": metres})).connections
+    # 2 x (in km) then back to m: b.u = 1e3 * (2 * 1e-6 * (1e3 * a.y)) = 2 a.y
+    assert (c.factor, c.offset) == pytest.approx((2.0, 0.0), rel=1e-12)
+    # a connector in s on a variable in m is a problem naming both
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainM.fmu", w.connector("y", "output", unit="s")),
+        w.component("b", R + "GainM.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u")]), unit_defs=units)
+    [problem] = problems_of(make_package, text, extra={R + "GainM.fmu": metres})
+    assert problem.endswith("a.y: connector unit 's' and the FMU variable's unit 'm': "
+                            "incompatible units: unit 'm' (m) cannot be converted to "
+                            "'s' (s)"), problem
+
+
 def test_incompatible_and_undefined_units(make_package):
     text = w.ssd(w.system("root", [gain("a", unit="mm"), gain("b", unit="s"),
                                    gain("c", unit="inch")], [
