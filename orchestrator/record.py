@@ -47,13 +47,14 @@ class MemoryObserver:
 
     def __init__(self) -> None:
         self._data = np.zeros((0, 1))
-        self._columns: list[str] = ["time"]
+        self._dtype = structured_dtype(["time"])
         self._count = 0
 
     def start(self, columns: Sequence[str], n_rows: int) -> None:
-        """Allocate ``n_rows`` rows of ``len(columns)`` float64 values."""
-        self._columns = list(columns)
-        self._data = np.empty((n_rows, len(self._columns)))
+        """Allocate ``n_rows`` rows of ``len(columns)`` float64 values (a column name
+        given twice is a ValueError here, before any step)."""
+        self._dtype = structured_dtype(columns)
+        self._data = np.empty((n_rows, len(self._dtype)))
         self._count = 0
 
     def observe(self, row: np.ndarray) -> None:
@@ -67,7 +68,7 @@ class MemoryObserver:
     def result(self) -> np.ndarray:
         """The rows observed so far as a structured array (a view, no copy)."""
         data = np.ascontiguousarray(self._data[:self._count])
-        return data.view(structured_dtype(self._columns)).reshape(self._count)
+        return data.view(self._dtype).reshape(self._count)
 
 
 #: Source of the writer process, standard library only (run with ``python -I -c``; argv:

@@ -340,6 +340,7 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     _expand(flat, doc.system, (doc.file,), ())
     _walk(flat, doc.system, ())
     _once_per_process(flat)
+    _unique_flat_names(flat)
     return flat
 
 
@@ -482,6 +483,24 @@ def _once_per_process(flat: Flat) -> None:
                          f"({other.definition.location}) instantiates it already")
         else:
             first[key] = comp
+
+
+def _unique_flat_names(flat: Flat) -> None:
+    """Every ``<component>.<variable>`` names one variable: the result columns and the
+    parameter names of the command line are these names. They can clash only where a
+    variable name holds a dot: ``b.y`` of component ``a`` and ``y`` of component ``a.b``."""
+    for comp in flat.components.values():
+        for var in comp.variables:
+            dot = var.find(".")
+            while dot > 0:
+                other = flat.components.get(f"{comp.name}.{var[:dot]}")
+                if other is not None and var[dot + 1:] in other.variables:
+                    flat.problem(other.definition.location,
+                                 f"component {other.name}: its variable "
+                                 f"{var[dot + 1:]!r} and variable {var!r} of component "
+                                 f"{comp.name} ({comp.definition.location}) are both "
+                                 f"'{comp.name}.{var}' (rename a component)")
+                dot = var.find(".", dot + 1)
 
 
 def _line_of(message: str) -> int:

@@ -214,6 +214,27 @@ def test_a_connector_unit_other_than_its_fmu_variables_is_converted_at_the_fmu(
                             "'s' (s)"), problem
 
 
+def test_two_variables_with_one_flattened_name_are_a_problem(make_package, test_fmus,
+                                                             tmp_path):
+    # Gain's "y" renamed "b.y" in a copy: component a's b.y and component a.b's y would
+    # both be the result column (and parameter name) "a.b.y".
+    import zipfile
+
+    dotted = tmp_path / "GainDot.fmu"
+    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(dotted, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="y"', b'name="b.y"')
+            dst.writestr(item, data)
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainDot.fmu", w.connector("b.y", "output")), gain("a.b")]))
+    [problem] = problems_of(make_package, text, extra={R + "GainDot.fmu": dotted})
+    assert problem == (at(text, 'name="a.b"', "Component") + ": component a.b: its variable "
+                       "'y' and variable 'b.y' of component a (" + at(text, 'name="a"',
+                       "Component") + ") are both 'a.b.y' (rename a component)")
+
+
 def test_incompatible_and_undefined_units(make_package):
     text = w.ssd(w.system("root", [gain("a", unit="mm"), gain("b", unit="s"),
                                    gain("c", unit="inch")], [
