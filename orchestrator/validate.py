@@ -140,8 +140,11 @@ class Flat:
     problems: list[tuple[int, str]] = field(default_factory=list)
     ssd_references: int = 0
     ssd_limit_reported: bool = False
+    ssd_components: int = 0
     _out_index: dict[Key, list[Edge]] = field(default_factory=dict, repr=False)
     _index_size: int = field(default=-1, repr=False)
+    _fed_twice: dict[Key, list[Edge]] = field(default_factory=dict, repr=False)
+    _fed_size: int = field(default=-1, repr=False)
 
     def problem(self, location: Location | None, text: str) -> None:
         """Record one problem, ordered by its line."""
@@ -157,6 +160,21 @@ class Flat:
                 self._out_index.setdefault(e.start, []).append(e)
             self._index_size = len(self.edges)
         return self._out_index.get(key, [])
+
+    def fed_twice(self) -> dict[Key, list[Edge]]:
+        """System connectors that two or more connections end at, with those edges.
+
+        Such a connector has no one value; :func:`trace` does not go through it (a chain
+        of them fanning out and in again would be walked once per path, exponentially)
+        and :func:`connections` reports it."""
+        if self._fed_size != len(self.edges):
+            ends: dict[Key, list[Edge]] = {}
+            for e in self.edges:
+                if e.end[0] == "s":
+                    ends.setdefault(e.end, []).append(e)
+            self._fed_twice = {k: v for k, v in ends.items() if len(v) > 1}
+            self._fed_size = len(self.edges)
+        return self._fed_twice
 
     def unit(self, name: str, component: FlatComponent | None = None,
              extra: dict[str, Unit] | None = None) -> Unit | None:
@@ -349,6 +367,14 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
 #: system exponentially.
 MAX_SSD_REFERENCES = 1000
 MAX_SSD_DEPTH = 32
+#: ... and the SSD components together bring in at most this many components (two small
+#: files, one with 300 references to the other's 300 FMUs, make 90,000).
+MAX_SSD_COMPONENTS = 10_000
+
+
+def _component_count(system: SystemDef) -> int:
+    return sum(_component_count(e) if isinstance(e, SystemDef) else 1
+               for e in system.elements)
 
 
 def _expand(flat: Flat, system: SystemDef, chain: tuple[str, ...], path: tuple) -> None:
@@ -375,6 +401,8 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     full = ".".join((*systems, comp.name))
     who = f"component {full}"
     flat.ssd_references += 1
+    if flat.ssd_components > MAX_SSD_COMPONENTS:
+        return None  # reported
     if flat.ssd_references > MAX_SSD_REFERENCES or len(chain) > MAX_SSD_DEPTH:
         if not flat.ssd_limit_reported:
             flat.problem(comp.location, f"{who}: more than {MAX_SSD_REFERENCES} SSD "
@@ -435,6 +463,13 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     sub = SystemDef(comp.name, interface, [*inner.bindings, *comp.bindings],
                     inner.elements, inner.connections, comp.location)
     _expand(flat, sub, (*chain, display), (*systems, comp.name))
+    flat.ssd_components += _component_count(sub) if len(chain) == 1 else 0
+    if flat.ssd_components > MAX_SSD_COMPONENTS:
+        if not flat.ssd_limit_reported:
+            flat.problem(comp.location, f"{who}: the SSD components bring in more than "
+                                        f"{MAX_SSD_COMPONENTS} components")
+            flat.ssd_limit_reported = True
+        return None
     return sub
 
 
@@ -625,7 +660,9 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
                 else maps
             if edge.end[0] == "c":
                 results.append((edge.end, total, edge, probs, hop_maps))
-            elif edge.end in seen:
+            elif edge.end in flat.fed_twice():
+                continue  # no one value there (reported by connections)
+            elif edge.end in seen:  # (a cycle a value enters has a connector fed twice)
                 flat.problem(edge.definition.location,
                              f"{endpoint_name(edge.end)}: connections form a cycle through system "
                              f"connectors")
@@ -728,6 +765,12 @@ def connections(flat: Flat) -> list[Connection]:
     """
     result: list[Connection] = []
     sources: dict[Key, tuple[str, Location]] = {}
+    for key, edges in flat.fed_twice().items():
+        for edge in edges[1:]:
+            flat.problem(edge.definition.location,
+                         f"{endpoint_name(key)}: connected from "
+                         f"{endpoint_name(edges[0].start)} and from "
+                         f"{endpoint_name(edge.start)} (a connector takes one source)")
     starts = list(dict.fromkeys(e.start for e in flat.edges if e.start[0] == "c"))
     for start in starts:
         found = flat.variable(start)

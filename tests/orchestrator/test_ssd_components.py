@@ -139,3 +139,23 @@ def test_references_that_multiply_are_stopped(tmp_path, test_fmus):
     with pytest.raises(SystemStructureError, match=r"more than 1000 SSD components, or nested "
                                                    r"more than 32 deep"):
         run(ssp)
+
+
+def test_references_that_bring_in_too_many_components_are_stopped(tmp_path, test_fmus,
+                                                                    monkeypatch):
+    # 12 references to an SSD of 10 FMUs: 120 components, above a limit lowered to 50
+    # (the default 10,000: one file of 300 references to another of 300 FMUs would be
+    # 90,000 components from 41 KB).
+    from orchestrator import validate
+
+    monkeypatch.setattr(validate, "MAX_SSD_COMPONENTS", 50)
+    leaf = w.ssd(w.system("b", [w.component(f"g{i}", "Gain.fmu") for i in range(10)]))
+    refs = [w.component(f"r{i}", "resources/b.ssd", type_=SSD_TYPE) for i in range(12)]
+    ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": w.ssd(w.system("a", refs)),
+                                           "resources/b.ssd": leaf,
+                                           "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError) as err:
+        run(ssp)
+    assert err.value.problems == [
+        "SystemStructure.ssd:15 <Component>: component r5: the SSD components bring in more "
+        "than 50 components"], err.value.problems

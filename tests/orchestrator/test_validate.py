@@ -235,6 +235,26 @@ def test_two_variables_with_one_flattened_name_are_a_problem(make_package, test_
                        "Component") + ") are both 'a.b.y' (rename a component)")
 
 
+def test_a_system_connector_fed_twice_is_named_and_not_walked_through(make_package):
+    # A chain of 30 "diamonds" (s_i -> a_i -> s_i+1 and s_i -> b_i -> s_i+1): 2^30 paths
+    # from a.y to b.u, which validation used to walk one by one. Each s_i+1 has two
+    # sources: a problem each, and no path is followed through them.
+    n = 30
+    conns = [w.connection("a.y", "s0")]
+    for i in range(n):
+        conns += [w.connection(f"s{i}", f"p{i}"), w.connection(f"s{i}", f"q{i}"),
+                  w.connection(f"p{i}", f"s{i + 1}"), w.connection(f"q{i}", f"s{i + 1}")]
+    conns.append(w.connection(f"s{n}", "b.u"))
+    names = [f"{x}{i}" for i in range(n) for x in "spq"] + [f"s{n}"]
+    text = w.ssd(w.system("root", [gain("a"), gain("b")], conns,
+                          [w.connector(name, "inout") for name in names]))
+    problems = problems_of(make_package, text)
+    assert problems == [
+        at(text, f'startConnector="q{i}" endConnector="s{i + 1}"', "Connection")
+        + f": s{i + 1}: connected from p{i} and from q{i} (a connector takes one source)"
+        for i in range(n)]
+
+
 def test_incompatible_and_undefined_units(make_package):
     text = w.ssd(w.system("root", [gain("a", unit="mm"), gain("b", unit="s"),
                                    gain("c", unit="inch")], [
@@ -341,13 +361,14 @@ def test_parameter_route_to_an_output_is_reported(make_package):
 
 
 def test_cycle_through_system_connectors_is_reported(make_package):
+    # A cycle a value can enter has a connector with two sources: where it enters.
     inner = w.system("sub", [], [w.connection("a", "b"), w.connection("b", "a")],
                      system_connectors=[w.connector("a", "inout"), w.connector("b", "inout")])
     text = w.ssd(w.system("root", [gain("g"), inner], [w.connection("g.y", "sub.a")]))
-    line = w.line_of(text, 'endConnector="a"')
+    line = w.line_of(text, 'endElement="sub" endConnector="a"')
     assert problems_of(make_package, text, fmus=["Gain"]) == [
-        f"SystemStructure.ssd:{line} <Connection>: sub.a: connections form a cycle through "
-        f"system connectors"]
+        f"SystemStructure.ssd:{line} <Connection>: sub.a: connected from sub.b and from g.y "
+        f"(a connector takes one source)"]
 
 
 def test_step_size_falls_back_to_the_smallest_fmu_default(patch_md, make_package, test_fmus,
