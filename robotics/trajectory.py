@@ -460,17 +460,19 @@ def write_table(path, time, q6, q_nom, qd_nom) -> Path:
     return path
 
 
-#: The last table parsed from each path: ``(the file's bytes, data)``. Every FMU module
-#: that takes its start values from the default table reads it while it is imported, so
-#: one host process would otherwise parse the same file once per FMU.
-_TABLES: dict[str, tuple[bytes, np.ndarray]] = {}
+#: Tables parsed so far, by the file's bytes (the last :data:`_TABLES_KEPT`). Every FMU
+#: module that takes its start values from the default table reads its own bundled copy
+#: while it is imported, so one host process would otherwise parse the same text once
+#: per FMU.
+_TABLES: dict[bytes, np.ndarray] = {}
+_TABLES_KEPT = 4
 
 
 def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Read a trajectory table (module docstring).
 
-    A file whose bytes equal those read last from the same path is not parsed again (the
-    arrays returned are fresh copies either way).
+    A file whose bytes equal those of a table read before, from any path, is not parsed
+    again (the arrays returned are fresh copies either way).
 
     Parameters
     ----------
@@ -492,19 +494,20 @@ def load_table(path=DEFAULT_TABLE) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     path = Path(path)
     try:
         raw = path.read_bytes()
-        key = str(path.resolve())
     except OSError as err:
         raise TableError(f"{path}: cannot read the trajectory table ({err.strerror})") from err
-    cached = _TABLES.get(key)
-    if cached is not None and cached[0] == raw:
-        data = cached[1].copy()
+    cached = _TABLES.get(raw)
+    if cached is not None:
+        data = cached.copy()
     else:
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as err:
             raise TableError(f"{path}: the trajectory table is not UTF-8 text ({err})") from err
         data = _parse_table(path, text)
-        _TABLES[key] = (raw, data.copy())
+        _TABLES[raw] = data.copy()
+        while len(_TABLES) > _TABLES_KEPT:
+            del _TABLES[next(iter(_TABLES))]
     return data[:, 0], data[:, 1:6], data[:, 6:12], data[:, 12:18]
 
 

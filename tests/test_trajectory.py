@@ -234,3 +234,21 @@ def test_cli_print_config_alone_prints_the_defaults_and_writes_nothing(tmp_path,
         main([])
     assert stop.value.code == 2
     assert "--out is required" in capsys.readouterr().err
+
+
+def test_load_table_parses_the_same_text_once_whatever_its_path(tmp_path, monkeypatch):
+    # Each FMU reads the default table from its own bundled copy: one parse per process.
+    import robotics.trajectory as trajectory
+
+    calls = []
+    parse = trajectory._parse_table
+    monkeypatch.setattr(trajectory, "_parse_table", lambda p, t: calls.append(p) or parse(p, t))
+    text = DEFAULT_TABLE.read_bytes()
+    copies = [tmp_path / f"copy{i}.csv" for i in range(3)]
+    for copy in copies:
+        copy.write_bytes(text)
+    tables = [load_table(copy) for copy in copies]
+    assert len(calls) <= 1
+    for table in tables[1:]:
+        for a, b in zip(tables[0], table, strict=True):
+            np.testing.assert_array_equal(a, b)
