@@ -623,7 +623,7 @@ def endpoint_name(key: Key) -> str:
 
 
 def trace(flat: Flat, start: Key, start_unit: str | None,
-          start_map: tuple[float, float] = (1.0, 0.0),
+          start_map: tuple[float, float] = (1.0, 0.0), value_type: str | None = None,
           ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple]]:
     """Follow connections from ``start`` through system connectors to FMU variables.
 
@@ -638,6 +638,9 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
     start_map : (factor, offset), optional
         Affine map applied to the value before the first hop (an FMU output's conversion
         to its connector's unit).
+    value_type : str, optional
+        FMI type of the value (``Real`` ...): a system connector on the way that declares
+        another type is a problem.
 
     Returns
     -------
@@ -652,6 +655,11 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
         key, unit, affine, problems, seen, maps = stack.pop()
         for edge in flat.out_edges(key):
             hop, new_unit, problem = _hop(flat, edge, unit)
+            declared = edge.end_connector.type if edge.end_connector is not None else None
+            if (problem is None and value_type and declared and edge.end[0] == "s"
+                    and declared != value_type
+                    and not (value_type == "Enumeration" and declared == "Integer")):
+                problem = f"system connector declared {declared} carries {value_type} values"
             probs = problems + ([f"{edge.definition.location}: {endpoint_name(edge.start)} -> "
                                  f"{endpoint_name(edge.end)}: {problem}"] if problem else [])
             total = compose(affine, hop)
@@ -790,7 +798,8 @@ def connections(flat: Flat) -> list[Connection]:
         if problem:
             flat.problem(first.definition.location, f"{start_name}: {problem}")
             continue
-        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit, out_map):
+        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit, out_map,
+                                                                 fmi_type(var)):
             end_name = endpoint_name(end)
             for p in problems:
                 flat.problems.append((_line_of(p), p))

@@ -255,6 +255,16 @@ def test_a_system_connector_fed_twice_is_named_and_not_walked_through(make_packa
         for i in range(n)]
 
 
+def test_a_system_connector_declared_of_another_type_than_its_signal(make_package):
+    text = w.ssd(w.system("root", [gain("a"), gain("b"), gain("c")], [
+        w.connection("a.y", "flag"), w.connection("flag", "b.u"),
+        w.connection("b.y", "x"), w.connection("x", "c.u")],
+        [w.connector("flag", "inout", "Boolean"), w.connector("x", "inout", "Real")]))
+    assert problems_of(make_package, text, fmus=["Gain"]) == [
+        at(text, 'endConnector="flag"', "Connection") + ": a.y -> flag: system connector "
+        "declared Boolean carries Real values"]
+
+
 def test_incompatible_and_undefined_units(make_package):
     text = w.ssd(w.system("root", [gain("a", unit="mm"), gain("b", unit="s"),
                                    gain("c", unit="inch")], [
