@@ -372,8 +372,9 @@ MAX_SSD_DEPTH = 32
 MAX_SSD_COMPONENTS = 10_000
 
 
-def _component_count(system: SystemDef) -> int:
-    return sum(_component_count(e) if isinstance(e, SystemDef) else 1
+def _own_components(system: SystemDef) -> int:
+    """Components of ``system`` and its nested systems, SSD references not counted."""
+    return sum(_own_components(e) if isinstance(e, SystemDef) else e.type != SSD_TYPE
                for e in system.elements)
 
 
@@ -446,6 +447,13 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
         if known != unit:
             flat.problem(comp.location, f"{who}: unit {name!r} of {display} differs from "
                                         f"the one of the same name in {flat.doc.file}")
+    flat.ssd_components += _own_components(doc.system)
+    if flat.ssd_components > MAX_SSD_COMPONENTS:
+        if not flat.ssd_limit_reported:
+            flat.problem(comp.location, f"{who}: the SSD components bring in more than "
+                                        f"{MAX_SSD_COMPONENTS} components")
+            flat.ssd_limit_reported = True
+        return None
     inner = _rebase(flat, doc.system, path.parent, display)
     for c in comp.connectors.values():
         theirs = inner.connectors.get(c.name)
@@ -463,13 +471,6 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
     sub = SystemDef(comp.name, interface, [*inner.bindings, *comp.bindings],
                     inner.elements, inner.connections, comp.location)
     _expand(flat, sub, (*chain, display), (*systems, comp.name))
-    flat.ssd_components += _component_count(sub) if len(chain) == 1 else 0
-    if flat.ssd_components > MAX_SSD_COMPONENTS:
-        if not flat.ssd_limit_reported:
-            flat.problem(comp.location, f"{who}: the SSD components bring in more than "
-                                        f"{MAX_SSD_COMPONENTS} components")
-            flat.ssd_limit_reported = True
-        return None
     return sub
 
 

@@ -159,3 +159,26 @@ def test_references_that_bring_in_too_many_components_are_stopped(tmp_path, test
     assert err.value.problems == [
         "SystemStructure.ssd:15 <Component>: component r5: the SSD components bring in more "
         "than 50 components"], err.value.problems
+
+
+def test_the_component_limit_counts_nested_references_as_they_expand(tmp_path, test_fmus,
+                                                                     monkeypatch):
+    # One reference to a file with 12 references to a file of 10 FMUs: stopped at the
+    # sixth inner reference, before the others are expanded.
+    from orchestrator import validate
+
+    monkeypatch.setattr(validate, "MAX_SSD_COMPONENTS", 50)
+    leaf = w.ssd(w.system("c", [w.component(f"g{i}", "Gain.fmu") for i in range(10)]))
+    middle = w.ssd(w.system("b", [w.component(f"r{i}", "c.ssd", type_=SSD_TYPE)
+                                  for i in range(12)]))
+    top_ssd = w.ssd(w.system("a", [w.component("m", "resources/b.ssd", type_=SSD_TYPE)]))
+    ssp = w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": top_ssd,
+                                           "resources/b.ssd": middle,
+                                           "resources/c.ssd": leaf,
+                                           "resources/Gain.fmu": test_fmus["Gain"]})
+    with pytest.raises(SystemStructureError) as err:
+        run(ssp)
+    [problem] = err.value.problems
+    assert problem.endswith(": component m.r5: the SSD components bring in more than 50 "
+                            "components"), problem
+    assert problem.startswith("b.ssd:") or problem.startswith("resources/b.ssd:"), problem
