@@ -474,7 +474,7 @@ def _check_resource_uri(folder: Path, fmu: Path, component: str) -> Path:
     ``fmi2Instantiate`` instead of failing it. Such an FMU (``resources/slavemodule.txt``
     marks pythonfmu's) is refused with a :class:`PackageError` before it is loaded.
     """
-    uri = (folder / "resources").as_uri()
+    uri = (folder.resolve() / "resources").as_uri()
     if "%" in uri.replace("%20", "") and (folder / "resources" / "slavemodule.txt").is_file():
         who = f"component {component!r}: " if component else ""
         raise PackageError(

@@ -141,19 +141,22 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
     """FMU variables a system-relative ``name`` designates, or a reason it designates none.
 
     Each target is ``(component, variable, affine map from routing, description, unit)``;
-    ``unit`` is that of the system connector the value enters by (the routing's affine
-    map converts from it to the FMU variable's unit), None for a direct name.
+    ``unit`` is the one the routing's affine map converts from to the FMU variable's: the
+    unit of the system connector the value enters by, else the first unit declared on
+    the way (None for a direct name). A unit problem on the way is the reason.
     """
     if name in system.connectors:
         key: Key = ("s", path, name)
-        unit = system.connectors[name].unit
         found = []
-        for end, affine, _edge, _p, maps in trace(flat, key, unit):
+        for end, affine, _edge, problems, maps, unit in trace(
+                flat, key, system.connectors[name].unit):
             comp = flat.components.get(end[1])
             if maps:
                 return (f"{_a(maps[0][0].kind)}MappingTransformation on the way from system "
                         f"connector {name!r} to {endpoint_name(end)} (not supported for parameter "
                         f"values)")
+            if problems:
+                return problems[0]
             if comp is not None:
                 found.append((comp, end[2], affine, f"system connector {name!r}", unit))
         if not found:

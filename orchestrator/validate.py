@@ -18,7 +18,8 @@ whose end declares a different unit the value is converted (unless that connecti
 
 A component connector without a unit takes the unit of its FMU variable; one that
 names another unit than its variable is converted at the FMU (into an input from the
-connector's unit, out of an output to it). A unit name
+connector's unit, out of an output to it; ``suppressUnitConversion`` acts on the
+connection only, not on this). A unit name
 is looked up in the SSD ``Units``, then in the FMU's ``UnitDefinitions``; two
 different names that cannot be looked up are a problem, as are units whose base-unit
 exponents differ.
@@ -625,7 +626,7 @@ def endpoint_name(key: Key) -> str:
 
 def trace(flat: Flat, start: Key, start_unit: str | None,
           start_map: tuple[float, float] = (1.0, 0.0), value_type: str | None = None,
-          ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple]]:
+          ) -> list[tuple[Key, tuple[float, float], Edge, list[str], tuple, str | None]]:
     """Follow connections from ``start`` through system connectors to FMU variables.
 
     Parameters
@@ -646,16 +647,21 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
     Returns
     -------
     list of tuple
-        ``(end key, (factor, offset), last edge, problems, value maps)`` per component
-        endpoint reached; problems of unit conversions along the way; the
-        ``ssc:*MappingTransformation`` of the hops with their locations, in order.
+        ``(end key, (factor, offset), last edge, problems, value maps, unit)`` per
+        component endpoint reached; problems of unit conversions along the way; the
+        ``ssc:*MappingTransformation`` of the hops with their locations, in order; the
+        unit the map takes the value at ``start`` to be in: ``start_unit``, else the
+        first unit a connector on the way declares (a value without a unit takes the
+        first one it meets).
     """
     results = []
-    stack = [(start, start_unit, start_map, [], frozenset([start]), ())]
+    stack = [(start, start_unit, start_map, [], frozenset([start]), (), start_unit)]
     while stack:
-        key, unit, affine, problems, seen, maps = stack.pop()
+        key, unit, affine, problems, seen, maps, first_unit = stack.pop()
         for edge in flat.out_edges(key):
             hop, new_unit, problem = _hop(flat, edge, unit)
+            # Until a unit is met the value has none: the first one declared is its unit.
+            first = first_unit if first_unit is not None else new_unit
             declared = edge.end_connector.type if edge.end_connector is not None else None
             if (problem is None and value_type and declared and edge.end[0] == "s"
                     and declared != value_type
@@ -668,7 +674,7 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
             hop_maps = (*maps, (t, edge.definition.location)) if isinstance(t, ValueMap) \
                 else maps
             if edge.end[0] == "c":
-                results.append((edge.end, total, edge, probs, hop_maps))
+                results.append((edge.end, total, edge, probs, hop_maps, first))
             elif edge.end in flat.fed_twice():
                 continue  # no one value there (reported by connections)
             elif edge.end in seen:  # (a cycle a value enters has a connector fed twice)
@@ -676,7 +682,8 @@ def trace(flat: Flat, start: Key, start_unit: str | None,
                              f"{endpoint_name(edge.end)}: connections form a cycle through system "
                              f"connectors")
             else:
-                stack.append((edge.end, new_unit, total, probs, seen | {edge.end}, hop_maps))
+                stack.append((edge.end, new_unit, total, probs, seen | {edge.end}, hop_maps,
+                              first))
     results.sort(key=lambda r: r[2].definition.location.line or 0)
     return results
 
@@ -799,8 +806,8 @@ def connections(flat: Flat) -> list[Connection]:
         if problem:
             flat.problem(first.definition.location, f"{start_name}: {problem}")
             continue
-        for end, (factor, offset), edge, problems, maps in trace(flat, start, unit, out_map,
-                                                                 fmi_type(var)):
+        for end, (factor, offset), edge, problems, maps, _ in trace(
+                flat, start, unit, out_map, fmi_type(var)):
             end_name = endpoint_name(end)
             for p in problems:
                 flat.problems.append((_line_of(p), p))
@@ -842,14 +849,14 @@ def parameter_routes(flat: Flat) -> list[str]:
         Problems: a route ending at an FMU variable that is neither input nor parameter.
     """
     problems = []
-    for edge in flat.edges:
-        if edge.start[0] != "s" or any(e.end == edge.start for e in flat.edges):
-            continue
-        for end, _affine, last, _probs, _maps in trace(flat, edge.start, None):
+    fed = {e.end for e in flat.edges}
+    starts = dict.fromkeys(e.start for e in flat.edges if e.start[0] == "s" and e.start not in fed)
+    for start in starts:
+        for end, _affine, last, _probs, _maps, _unit in trace(flat, start, None):
             found = flat.variable(end)
             if found and found[1].causality not in ("input", "parameter"):
                 problems.append(f"{last.definition.location}: {endpoint_name(end)}: connected from "
-                                f"system connector {endpoint_name(edge.start)} but is a "
+                                f"system connector {endpoint_name(start)} but is a "
                                 f"{found[1].causality!r} variable (an input or parameter "
                                 f"is expected)")
     return problems

@@ -59,6 +59,10 @@ def _default_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return T6[:3, 3], quat_from_rot(T6[:3, :3]), Tb[:3, 3], quat_from_rot(Tb[:3, :3])
 
 
+#: Read at import: a later instance may come from another extraction than this module.
+_DEFAULT_POSES = _default_poses()
+
+
 class BeamContact(CoopSlave):
     """Contact wrench of the beam on the IRB 2000 gripper and the simulated JR3 reading."""
 
@@ -68,7 +72,7 @@ class BeamContact(CoopSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        p6, quat6, p2000, quat2000 = _default_poses()
+        p6, quat6, p2000, quat2000 = _DEFAULT_POSES
         self.add_parameter("beam_length", BEAM_LENGTH, "m",
                            "Beam length along the IRB 6 tool x axis (thesis 5.1: 1.0 m)")
         self.add_parameter("base_p", IRB2000_BASE_POSITION, "m",

@@ -50,8 +50,13 @@ class Trajectory(CoopSlave):
         self._rows: list[list[float]] = []
 
     def table_path(self) -> Path:
-        """The file to load: ``table_file``, else the default bundled in this FMU."""
-        return Path(self.table_file) if self.table_file else DEFAULT_TABLE
+        """The file to load: ``table_file``, else the default bundled in this instance's
+        FMU: a later instance of this module (pythonfmu reuses it from ``sys.modules``)
+        may come from another extraction than the one that imported it."""
+        if self.table_file:
+            return Path(self.table_file)
+        own = fmus.default_table(Path(self.resources)) if self.resources else None
+        return own if own is not None and own.is_file() else DEFAULT_TABLE
 
     def initialize(self) -> None:
         """Load the table; a missing or malformed file fails naming the file and line."""

@@ -416,6 +416,9 @@ exit_process(0)
 @pytest.mark.parametrize("order", [
     ["Signals", "IRB6", "IRB2000", "BeamContact", "DirectForce", "Admittance", "Trajectory"],
     ["Trajectory", "IRB2000", "Impedance", "IRB6", "BeamContact"],
+    # The same FMU again: its module comes back from sys.modules, its data from the
+    # new folder (other FMUs twice crash in pythonfmu, README "Known limits and traps").
+    ["Trajectory", "Signals", "Trajectory"],
 ])
 def test_each_fmu_reads_its_own_bundle_when_an_earlier_ones_folder_is_gone(fmu_path, order):
     # Every FMU bundles robotics/ and fmus/, shared in the host through sys.modules by

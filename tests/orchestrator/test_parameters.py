@@ -173,6 +173,38 @@ def test_system_connector_parameter_reaches_connected_fmu_variables(make_package
     assert params_of(make_package, text) == {"g": {"k": 1.5}, "h": {"u": 3.0}}
 
 
+@pytest.mark.parametrize(("via", "value", "unit"), [
+    (None, 0.25, "m"),     # S has no unit: the value meets mm first, then enters k in m
+    (None, 250.0, "mm"),
+    ("m", 0.25, "m"),
+    ("mm", 0.25, "m"),
+])
+def test_a_value_through_a_system_connector_is_converted_once(make_package, gain_in_m, via,
+                                                              value, unit):
+    # S -> g.k, whose connector says mm while the FMU variable is in m: 0.25 m arrive as
+    # 0.25 whatever S declares.
+    units = w.units(("m", {"m": 1}), ("mm", {"m": 1, "factor": 0.001}))
+    text = w.ssd(w.system("root", [
+        w.component("g", R + "GainM.fmu", w.connector("k", "parameter", unit="mm"))],
+        [w.connection("S", "g.k")],
+        system_connectors=[w.connector("S", "parameter", unit=via)],
+        params=w.bindings(inline(real("S", value, unit=unit)))), unit_defs=units)
+    assert params_of(make_package, text, extra={R + "GainM.fmu": gain_in_m}) == \
+        {"g": {"k": pytest.approx(0.25, rel=1e-12)}}
+
+
+def test_a_unit_problem_on_a_parameter_route_is_reported(make_package, gain_in_m):
+    text = w.ssd(w.system("root", [
+        w.component("g", R + "GainM.fmu", w.connector("k", "parameter", unit="s"))],
+        [w.connection("S", "g.k")],
+        system_connectors=[w.connector("S", "parameter", unit="m")],
+        params=w.bindings(inline(real("S", 1.0, unit="m")))), unit_defs=UNITS)
+    [problem] = problems_of(make_package, text, extra={R + "GainM.fmu": gain_in_m})
+    assert "parameter 'S' bound at 'root': " in problem
+    assert problem.endswith("S -> g.k: incompatible units: unit 'm' (m) cannot be converted "
+                            "to 's' (s)"), problem
+
+
 def test_binding_problems(make_package):
     text = w.ssd(w.system("root", [
         gain("g", inline(real("nope", 1.0), real("y", 1.0), w.parameter("k", "Integer", 2))),
