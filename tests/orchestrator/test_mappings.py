@@ -187,3 +187,29 @@ def test_a_map_problem_is_named_at_the_hop_that_holds_the_map(tmp_path, test_fmu
     with pytest.raises(SystemStructureError, match=rf"SystemStructure\.ssd:{line} <Connection>: "
                                                    r"sub\.t\.i_in: BooleanMappingTransformation"):
         run(ssp)
+
+
+@pytest.mark.parametrize("declared", ["Integer", "Enumeration", "Boolean"])
+def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, test_fmus,
+                                                                   declared):
+    # FMI enumerations are integers: an Integer system connector may carry one; a
+    # Boolean one may not.
+    fmu = tmp_path / "TypedEnum.fmu"
+    fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
+
+    def typed(name):
+        return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
+                           w.connector("i_out", "output", None))
+    text = w.ssd(w.system("top", [typed("t1"), typed("t2")],
+                          [w.connection("t1.i_out", "S"), w.connection("S", "t2.i_in")],
+                          [w.connector("S", "inout", declared).replace(
+                              "<ssc:Enumeration", '<ssc:Enumeration name="Mode"')]),
+                 stop=0.2, step_annotation=0.1)
+    ssp = w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+    if declared == "Boolean":
+        with pytest.raises(SystemStructureError, match=r"t1\.i_out -> S: system connector "
+                                                       r"declared Boolean carries Enumeration "
+                                                       r"values"):
+            run(ssp)
+    else:
+        assert (run(ssp)["t2.i_out"] == 0).all()
