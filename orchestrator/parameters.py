@@ -297,77 +297,77 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
         entries: dict[str, list] = {}
         for e in mapping or []:
             entries.setdefault(e.source, []).append(e)
-        for pv in pset.parameters:
-            source = binding.prefix + pv.name
-            for entry in entries.get(source) or [None]:
-                name = source
-                value: Value = pv.value
-                suppress = False
-                if entry is not None:
-                    name = entry.target
-                    suppress = entry.suppress_unit_conversion
-                    if isinstance(entry.transformation, ValueMap):
-                        value = _apply_map(entry.transformation, value)
-                where = pv.location
-                if isinstance(element, ComponentDef):
-                    full = ".".join(path)
-                    comp = flat.components[full]
-                    targets: list | str = [(comp, name, (1.0, 0.0), "", None)]
+        # One pass per parameter value and MappingEntry of its name (one without any).
+        for pv, entry in ((v, e) for v in pset.parameters
+                          for e in entries.get(binding.prefix + v.name) or [None]):
+            name = binding.prefix + pv.name
+            value: Value = pv.value
+            suppress = False
+            if entry is not None:
+                name = entry.target
+                suppress = entry.suppress_unit_conversion
+                if isinstance(entry.transformation, ValueMap):
+                    value = _apply_map(entry.transformation, value)
+            where = pv.location
+            if isinstance(element, ComponentDef):
+                full = ".".join(path)
+                comp = flat.components[full]
+                targets: list | str = [(comp, name, (1.0, 0.0), "", None)]
+            else:
+                targets = _targets(flat, path, element, name)
+            if isinstance(targets, str):
+                scope = ".".join(path) or element.name
+                if depth < 0:  # an override: names are the user's, not a binding's
+                    problems.append(f"{where}: {name!r}: {targets} in system {scope!r}")
                 else:
-                    targets = _targets(flat, path, element, name)
-                if isinstance(targets, str):
-                    scope = ".".join(path) or element.name
-                    if depth < 0:  # an override: names are the user's, not a binding's
-                        problems.append(f"{where}: {name!r}: {targets} in system {scope!r}")
-                    else:
-                        problems.append(f"{where}: parameter {name!r} bound at {scope!r}: "
-                                        f"{targets}")
+                    problems.append(f"{where}: parameter {name!r} bound at {scope!r}: "
+                                    f"{targets}")
+                continue
+            for comp, var_name, route, via, via_unit in targets:
+                if comp.md is None:
                     continue
-                for comp, var_name, route, via, via_unit in targets:
-                    if comp.md is None:
+                var = comp.variables.get(var_name)
+                label = f"{comp.name}.{var_name}"
+                if var is None:
+                    if depth < 0:
+                        problems.append(f"{where}: {comp.name} ({comp.definition.source}) "
+                                        f"has no variable {var_name!r}")
+                    else:
+                        problems.append(f"{where}: {label}: parameter binding to an unknown "
+                                        f"FMU variable")
+                    continue
+                if not settable(var):
+                    problems.append(f"{where}: {label}: parameter binding to a "
+                                    f"{var.causality!r} variable with initial "
+                                    f"{var.initial!r} and variability {var.variability!r}, "
+                                    f"which cannot be set before initialization")
+                    continue
+                # A direct name is in the FMU variable's unit; for a variable without one,
+                # in the unit its component connector declares (as its connections are).
+                connector = comp.definition.connectors.get(var_name)
+                to_unit = via_unit or variable_unit(var) or (
+                    connector.unit if connector is not None else None)
+                try:
+                    final = _convert(flat, comp, var, value, pv.type, pv.unit, pset, suppress,
+                                     to_unit)
+                except ValueError as exc:
+                    problems.append(f"{where}: {label}: {exc}")
+                    continue
+                t = entry.transformation if entry is not None else None
+                if isinstance(t, LinearMap) or route != (1.0, 0.0):
+                    if fmi_type(var) != "Real":
+                        problems.append(f"{where}: {label}: a LinearTransformation applies "
+                                        f"to Real values only")
                         continue
-                    var = comp.variables.get(var_name)
-                    label = f"{comp.name}.{var_name}"
-                    if var is None:
-                        if depth < 0:
-                            problems.append(f"{where}: {comp.name} ({comp.definition.source}) "
-                                            f"has no variable {var_name!r}")
-                        else:
-                            problems.append(f"{where}: {label}: parameter binding to an unknown "
-                                            f"FMU variable")
-                        continue
-                    if not settable(var):
-                        problems.append(f"{where}: {label}: parameter binding to a "
-                                        f"{var.causality!r} variable with initial "
-                                        f"{var.initial!r} and variability {var.variability!r}, "
-                                        f"which cannot be set before initialization")
-                        continue
-                    # A direct name is in the FMU variable's unit; for a variable without one,
-                    # in the unit its component connector declares (as its connections are).
-                    connector = comp.definition.connectors.get(var_name)
-                    to_unit = via_unit or variable_unit(var) or (
-                        connector.unit if connector is not None else None)
-                    try:
-                        final = _convert(flat, comp, var, value, pv.type, pv.unit, pset, suppress,
-                                         to_unit)
-                    except ValueError as exc:
-                        problems.append(f"{where}: {label}: {exc}")
-                        continue
-                    t = entry.transformation if entry is not None else None
-                    if isinstance(t, LinearMap) or route != (1.0, 0.0):
-                        if fmi_type(var) != "Real":
-                            problems.append(f"{where}: {label}: a LinearTransformation applies "
-                                            f"to Real values only")
-                            continue
-                        f, o = (t.factor, t.offset) if isinstance(t, LinearMap) else (1.0, 0.0)
-                        final = route[0] * (f * final + o) + route[1]
-                    counter[0] += 1
-                    key = (comp.name, var_name)
-                    new = _Assignment(depth, counter[0], final, where, via)
-                    old = assignments.get(key)
-                    if old is None or depth < old.depth or (depth == old.depth
-                                                            and new.order > old.order):
-                        assignments[key] = new
+                    f, o = (t.factor, t.offset) if isinstance(t, LinearMap) else (1.0, 0.0)
+                    final = route[0] * (f * final + o) + route[1]
+                counter[0] += 1
+                key = (comp.name, var_name)
+                new = _Assignment(depth, counter[0], final, where, via)
+                old = assignments.get(key)
+                if old is None or depth < old.depth or (depth == old.depth
+                                                        and new.order > old.order):
+                    assignments[key] = new
 
 
 def _walk(flat: Flat, system: SystemDef, path: tuple, depth: int,
