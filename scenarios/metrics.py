@@ -24,7 +24,12 @@ Definitions
   largest ``|dX_xyz(t) - dX_xyz,twin(t)|`` after the pulse starts, where the twin is the
   same scheme and reference without the pulse.
 * ``pulse_removal``: time from the pulse start until that extra deviation falls below
-  :data:`REMOVED_FRACTION` of its peak for good, s (the time to remove it).
+  :data:`REMOVED_FRACTION` of its peak for good, s (the time to remove it). The bar is
+  relative to each scheme's own peak; against one absolute bar of 10-20 um the direct
+  force PI's slow integral tail makes it the slowest (0.7-1.0 s against 0.66-0.79 s for
+  admittance, default experiments).
+* The RMS and peak figures are over the whole run, the motion (0-4.2 s) and the hold
+  after it; ``ss_err`` is over the hold only (the end of the run).
 """
 
 from __future__ import annotations
@@ -75,9 +80,10 @@ def rise_time(t: np.ndarray, y: np.ndarray, target: float) -> float:
     return float(t[i90[0]] - t[i10[0]])
 
 
-def pulse_effect(t: np.ndarray, dev: np.ndarray, dev_twin: np.ndarray, start: float
-                 ) -> tuple[float, float]:
-    """(peak extra deviation in m, time to remove it in s) of a disturbance at ``start``."""
+def pulse_effect(t: np.ndarray, dev: np.ndarray, dev_twin: np.ndarray, start: float,
+                 fraction: float = REMOVED_FRACTION) -> tuple[float, float]:
+    """(peak extra deviation in m, time to remove it in s) of a disturbance at ``start``:
+    removed when it stays below ``fraction`` of its peak."""
     after = t >= start
     extra = np.linalg.norm(dev[after] - dev_twin[after], axis=1)
     if len(extra) == 0:
@@ -85,7 +91,7 @@ def pulse_effect(t: np.ndarray, dev: np.ndarray, dev_twin: np.ndarray, start: fl
     peak = float(extra.max())
     if peak == 0.0:
         return 0.0, 0.0
-    above = np.flatnonzero(extra >= REMOVED_FRACTION * peak)
+    above = np.flatnonzero(extra >= fraction * peak)
     last = above[-1]
     if last + 1 >= len(extra):
         return peak, float("nan")

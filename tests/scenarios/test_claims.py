@@ -14,7 +14,7 @@ import pytest
 
 from orchestrator.run import run
 from scenarios import experiments as ex
-from scenarios.metrics import deviation, wrench
+from scenarios.metrics import deviation, pulse_effect, wrench
 from scenarios.summary import summary_rows
 
 pytestmark = pytest.mark.slow
@@ -121,13 +121,22 @@ def test_4_the_pulse_adds_position_error_that_is_then_removed(summary, scheme):
         f"{scheme}: extra deviation {s['pulse_peak']:.3g} m removed after {s['pulse_removal']} s"
 
 
-def test_4_admittance_adds_the_smallest_extra_error_but_removes_it_slowest(summary):
+def test_4_admittance_adds_the_smallest_extra_error_but_removes_it_slowest(runs, summary):
     rows = {s: summary[f"{s}_fref0_pulse"] for s in FORCE_SCHEMES}
     figures = ", ".join(f"{s}: peak {r['pulse_peak'] * 1e3:.3g} mm, removed in "
                         f"{r['pulse_removal']:.3g} s" for s, r in rows.items())
     adm = rows["admittance"]
     assert all(adm["pulse_peak"] <= r["pulse_peak"] for r in rows.values()), figures
     assert all(adm["pulse_removal"] >= r["pulse_removal"] for r in rows.values()), figures
+    # The same order with a bar of 1 % of each peak instead of 5 % (the direct force PI's
+    # integral tail is then counted longer; see scenarios.metrics for an absolute bar).
+    removal = {}
+    for scheme in FORCE_SCHEMES:
+        a, b = runs[f"{scheme}_fref0_pulse"], runs[f"{scheme}_fref0"]
+        removal[scheme] = pulse_effect(a["time"], deviation(a), deviation(b),
+                                       ex.PULSE["start"], fraction=0.01)[1]
+    text = ", ".join(f"{s}: {r:.3g} s" for s, r in removal.items())
+    assert all(removal["admittance"] >= r for r in removal.values()), f"1 % bar: {text}"
 
 
 def test_4_impedance_adds_the_largest_extra_error_and_oscillates(runs, summary):
@@ -199,6 +208,14 @@ def test_5_the_pulse_does_not_change_the_tracking(summary, scheme):
         assert abs(ea - eb) < 1e-3, f"{scheme}: ss_err[{i + 1}] {ea:.4g} without, {eb:.4g} with"
         ra, rb = a[f"rise[{i + 1}]"], b[f"rise[{i + 1}]"]
         assert abs(ra - rb) < 0.01, f"{scheme}: rise[{i + 1}] {ra:.4g} s without, {rb:.4g} s with"
+    # ... and tracking F_ref does not change how the pulse is removed ("as in earlier
+    # simulations"): the same extra deviation and removal time as with F_ref = 0.
+    p, q = summary[f"{scheme}_fref0_pulse"], b
+    text = (f"{scheme}: F_ref = 0: peak {p['pulse_peak'] * 1e3:.4g} mm, removed in "
+            f"{p['pulse_removal']:.4g} s; F_ref const: {q['pulse_peak'] * 1e3:.4g} mm, "
+            f"{q['pulse_removal']:.4g} s")
+    assert q["pulse_peak"] == pytest.approx(p["pulse_peak"], rel=0.01), text
+    assert abs(q["pulse_removal"] - p["pulse_removal"]) <= 0.005, text
 
 
 # 6. ------------------------------------------------------------------------------------
