@@ -147,7 +147,7 @@ class Experiment:
                   "direct_force": "Direct force control", "impedance": "Impedance control",
                   "admittance": "Admittance control"}[self.scheme]
         fref = {"fref_zero": "F_ref = 0",
-                "fref_const": "F_ref = (1, 2, 3) N, (200, 100, 50) N.mm",
+                "fref_const": "F_ref = (1, 2, 3) N, (0.2, 0.1, 0.05) N.m",
                 "fref_varying": "varying F_ref"}[self.fref_set]
         parts = [scheme] + ([] if self.scheme == "position" else [fref])
         if self.pulse:

@@ -35,8 +35,9 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     for ax, y, r, labels, ylabel in panels:
         for k in range(3):
             ax.plot(t, y[:, k], color=_COLORS[k], lw=1.2, label=labels[k])
-            if np.any(r[:, k] != 0.0):
-                ax.plot(t, r[:, k], color=_COLORS[k], lw=0.9, ls="--",
+            if np.any(r[:, k] != 0.0):  # on top of the (noisy) measured traces
+                ax.plot(t, r[:, k], color="black", lw=1.0, ls=(0, (4, 2)), zorder=3)
+                ax.plot(t, r[:, k], color=_COLORS[k], lw=1.0, ls=(4, (4, 2)), zorder=3,
                         label=f"{labels[k]} ref")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)

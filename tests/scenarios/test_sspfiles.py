@@ -144,7 +144,7 @@ def test_experiment_titles_say_the_scheme_reference_and_pulse_in_words():
         "Admittance control, F_ref = 0, 10 N pulse on Fz at 2.5 s (thesis Fig. 5.12)")
     assert experiment("position_fref0").title.startswith(
         "Position control (no force feedback) (thesis Fig.")
-    assert "F_ref = (1, 2, 3) N, (200, 100, 50) N.mm" in experiment(
+    assert "F_ref = (1, 2, 3) N, (0.2, 0.1, 0.05) N.m" in experiment(
         "direct_force_fref_const").title
     assert not experiment("direct_force_fref_varying").pulse
 
