@@ -11,9 +11,10 @@ Definitions
   run (N for i = 1..3, N.m for 4..6).
 * ``ss_err[i]``: steady-state force error, the mean of ``F_ref[i] - F_contact[i]`` over the
   last :data:`STEADY_WINDOW` s (F_ref = 0 without a reference).
-* ``rise[i]``: rise time to a constant F_ref, s: the 10-90 % rise time of the *response to
-  the reference*, ``F_contact[i] - F_contact,ref-twin[i]``, where the reference twin is the
-  same run with F_ref = 0. The motion alone pushes the contact force by tens of newtons
+* ``rise[i]``: rise time to a constant F_ref, s: the 10-90 % rise time (crossings
+  interpolated between samples) of the *response to the reference*,
+  ``F_contact[i] - F_contact,ref-twin[i]``, where the reference twin is the same run with
+  F_ref = 0. The motion alone pushes the contact force by tens of newtons
   (the IRB 6 lags its reference, the IRB 2000 does not), so the raw force would measure
   the motion, not the force loop; the difference removes it (exactly for a linear loop).
   NaN when F_ref[i] is 0, not constant, or not reached.
@@ -69,15 +70,26 @@ def deviation(result: np.ndarray) -> np.ndarray:
 
 
 def rise_time(t: np.ndarray, y: np.ndarray, target: float) -> float:
-    """10-90 % rise time of ``y`` towards ``target`` (NaN if target is 0 or not reached)."""
+    """10-90 % rise time of ``y`` towards ``target`` (NaN if target is 0 or not reached).
+
+    Each level's first crossing is interpolated linearly between the samples around it,
+    so a rise of a few samples is not rounded to whole steps.
+    """
     if target == 0.0:
         return float("nan")
-    s = y / target
-    i10 = np.flatnonzero(s >= 0.1)
-    i90 = np.flatnonzero(s >= 0.9)
-    if len(i10) == 0 or len(i90) == 0:
-        return float("nan")
-    return float(t[i90[0]] - t[i10[0]])
+    s = np.asarray(y, dtype=float) / target
+    times = []
+    for level in (0.1, 0.9):
+        above = np.flatnonzero(s >= level)
+        if len(above) == 0:
+            return float("nan")
+        i = int(above[0])
+        if i == 0:
+            times.append(float(t[0]))
+        else:
+            times.append(float(t[i - 1] + (level - s[i - 1]) / (s[i] - s[i - 1])
+                               * (t[i] - t[i - 1])))
+    return times[1] - times[0]
 
 
 def pulse_effect(t: np.ndarray, dev: np.ndarray, dev_twin: np.ndarray, start: float,
