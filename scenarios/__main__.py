@@ -24,15 +24,18 @@ from orchestrator.errors import Interrupted, SspError
 from scenarios import experiments as ex
 from scenarios import sspfiles
 from scenarios.plots import plot_run
-from scenarios.summary import write_summary
+from scenarios.summary import twins, write_summary
 
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
-            algorithm: str = "jacobi", overrides: dict | None = None, jobs: int = 1):
+            algorithm: str = "jacobi", overrides: dict | None = None, jobs: int = 1,
+            ref_twin=None):
     """Run one experiment through the orchestrator; write its CSV and plot. Returns the result.
 
     ``overrides``: ``parameter_sets`` and ``parameters`` of :func:`orchestrator.run.run`;
-    ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`."""
+    ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`;
+    ``ref_twin``: the result of the same run with F_ref = 0, for the plot's panels of the
+    response to the reference."""
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
@@ -41,7 +44,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
                  jobs=jobs, placement=ex.placement(jobs, exp.scheme), **(overrides or {}))
     wall = time.perf_counter() - t0
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
-    plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse)
+    plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse, ref_twin)
     sim = float(result["time"][-1] - result["time"][0])
     print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
           f"{out / (exp.name + '.png')}")
@@ -140,8 +143,12 @@ def _command(args, overrides: dict) -> int:
             return 2
         chosen = [ex.experiment(n) for n in args.names]
     _check_overrides(args.ssp, chosen, overrides)
-    results = {e.name: run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
-                               overrides, args.jobs) for e in chosen}
+    results: dict[str, object] = {}
+    for e in chosen:  # in figure order: the F_ref = 0 twins come first
+        twin = twins(e)[1]
+        results[e.name] = run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
+                                  overrides, args.jobs,
+                                  results.get(twin.name) if twin is not None else None)
     if args.command == "all":
         print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
     return 0
