@@ -20,7 +20,8 @@ from orchestrator.errors import Interrupted, SspError
 EXPERIMENT_RULE = """\
 experiment rule: start time = --start-time, else the SSD DefaultExperiment startTime,
 else 0 s; stop time = --stop-time, else the SSD stopTime, else an error; step size =
---step-size, else the SSD (stepSize annotation), else the smallest DefaultExperiment
+--step-size, else the SSD (a stepSize attribute in a DefaultExperiment annotation, or
+libcosim's osp:FixedStepAlgorithm baseStepSize), else the smallest DefaultExperiment
 stepSize of the FMUs, else an error. The run makes floor((stop - start)/h) steps of h,
 t_k = start + k*h from an integer counter."""
 
@@ -139,8 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--stop-time", metavar="T", type=_float, default=None,
                      help="stop time in s (default: SSD DefaultExperiment stopTime)")
     run.add_argument("--step-size", metavar="H", type=_positive_float, default=None,
-                     help="communication step size in s (default: SSD, else the smallest "
-                          "FMU DefaultExperiment stepSize)")
+                     help="communication step size in s (default: the SSD's annotation, "
+                          "a stepSize attribute or libcosim's baseStepSize, else the "
+                          "smallest FMU DefaultExperiment stepSize)")
     run.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                      help="master algorithm (default: jacobi). jacobi: every FMU reads "
                           "the outputs of t_k, one step of delay per connection; "

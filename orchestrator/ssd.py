@@ -506,9 +506,16 @@ def _system(elem: etree._Element, display: str, problems: list[str]) -> SystemDe
                      _loc(display, elem))
 
 
+#: The annotation of the Open Simulation Platform (libcosim): its step size is the
+#: ``baseStepSize`` of ``osp:Algorithm/osp:FixedStepAlgorithm``.
+OSP_ANNOTATION = "com.opensimulationplatform"
+
+
 def _step_size(elem: etree._Element | None, display: str,
                problems: list[str]) -> float | None:
-    """First ``stepSize`` attribute on any element inside ``elem``'s Annotations."""
+    """The step size in ``elem``'s Annotations: the ``baseStepSize`` of an OSP
+    ``FixedStepAlgorithm``, else the first ``stepSize`` attribute on any element (the
+    ``FixedStepMaster`` of OMSimulator's annotation and of ours), in document order."""
     if elem is None:
         return None
     annotations = elem.find("ssc:Annotations", NS)
@@ -516,19 +523,28 @@ def _step_size(elem: etree._Element | None, display: str,
         annotations = elem.find("ssd:Annotations", NS)
     if annotations is None:
         return None
-    for node in annotations.iter():
-        if isinstance(node.tag, str) and node.get("stepSize") is not None:
-            return _finite(node, "stepSize", display, problems)
+    for annotation in annotations.iterchildren("{*}Annotation"):
+        osp = annotation.get("type") == OSP_ANNOTATION
+        for node in annotation.iter():
+            if not isinstance(node.tag, str):
+                continue
+            if osp and etree.QName(node).localname == "FixedStepAlgorithm" \
+                    and node.get("baseStepSize") is not None:
+                return _finite(node, "baseStepSize", display, problems)
+            if node.get("stepSize") is not None:
+                return _finite(node, "stepSize", display, problems)
     return None
 
 
 def read_ssd(path: Path, display: str) -> SsdDocument:
     """Read, schema-validate and parse one ``.ssd`` file.
 
-    The step size comes from the first ``stepSize`` attribute found on any element
-    inside an ``ssc:Annotation`` of the ``DefaultExperiment`` (e.g.
+    The step size comes from an ``ssc:Annotation`` of the ``DefaultExperiment``, else
+    of the top-level ``System`` (:func:`_step_size`): the ``baseStepSize`` of the
+    ``osp:FixedStepAlgorithm`` that libcosim reads (type ``com.opensimulationplatform``),
+    or the first ``stepSize`` attribute on any element (e.g.
     ``<ssc:Annotation type="org.example"><x:FixedStepMaster stepSize="0.01"/>``, the
-    shape OMSimulator writes), else of the top-level ``System``; None otherwise.
+    shape OMSimulator writes); None otherwise.
 
     Parameters
     ----------

@@ -128,6 +128,20 @@ def test_step_size_annotation_on_the_system(tmp_path):
     assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.002
 
 
+def test_step_size_of_an_osp_fixed_step_algorithm(tmp_path):
+    # As libcosim writes and reads it (its ssp_parser: DefaultExperiment annotation of
+    # type com.opensimulationplatform, osp:Algorithm/osp:FixedStepAlgorithm).
+    osp = ('<ssd:Annotations>\n<ssc:Annotation type="com.opensimulationplatform">\n'
+           '<osp:Algorithm xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">'
+           '<osp:FixedStepAlgorithm baseStepSize="0.0025" numWorkerThreads="2"/>'
+           '</osp:Algorithm>\n</ssc:Annotation>\n</ssd:Annotations>\n')
+    text = w.ssd(w.system("root", []), stop=1.0).replace(
+        '<ssd:DefaultExperiment stopTime="1.0">\n',
+        f'<ssd:DefaultExperiment stopTime="1.0">\n{osp}')
+    assert "baseStepSize" in text
+    assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.0025
+
+
 def test_a_value_map_of_another_type_than_its_connection_is_reported(make_package):
     text = w.ssd(w.system("root", [
         w.component("t", R + "Typed.fmu", w.connector("b_in", "input", "Boolean"),
