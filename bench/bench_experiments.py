@@ -618,8 +618,11 @@ def main(argv: list[str] | None = None) -> int:
         t_orch, r_orch = timed(run_orchestrator, ssp, name, stop)
         t_setup, _ = timed(run_orchestrator, ssp, name, 0.0)
         t_mono, r_mono = timed(monolithic.simulate, name, stop_time=stop)
-        t_lc, r_lc = (timed(cosim_libcosim.run, unpacked / experiment(name).ssd, stop_time=stop)
+        lc_timing: dict = {}
+        t_lc, r_lc = (timed(cosim_libcosim.run, unpacked / experiment(name).ssd, stop_time=stop,
+                            timing=lc_timing)
                       if unpacked.is_dir() else (float("nan"), RuntimeError("no unpacked dir")))
+        t_lc = lc_timing.get("wall", t_lc)  # its own process: without the child's start
         t_fm, r_fm = timed(run_fmpy_ssp, ssp, name, stop)
         for tool, r in (("orchestrator", r_orch), ("monolithic", r_mono),
                         ("libcosim", r_lc), ("fmpy.ssp", r_fm)):

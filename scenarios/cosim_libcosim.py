@@ -22,7 +22,12 @@ point. The tests state the tolerance.
 
 from __future__ import annotations
 
+import json
 import re
+import subprocess
+import sys
+import tempfile
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -46,11 +51,39 @@ def _pattern(glob: str) -> re.Pattern:
                               for c in glob) + r"\Z")
 
 
+#: Runs :func:`run` in a child process (argv: a JSON of its arguments, the .npy file to
+#: write); a LibcosimError is printed and exits 3.
+_CHILD = """
+import json, sys, time
+import numpy as np
+from scenarios.cosim_libcosim import LibcosimError, run
+from orchestrator.process import exit_process
+kwargs = json.loads(sys.argv[1])
+t0 = time.perf_counter()
+try:
+    result = run(isolated=False, **kwargs)
+except LibcosimError as exc:
+    print(exc, file=sys.stderr, flush=True)
+    exit_process(3)
+np.save(sys.argv[2], result)
+print(time.perf_counter() - t0, flush=True)
+exit_process(0)
+"""
+
+
 def run(ssd: str | Path, step_size: float = STEP_SIZE, stop_time: float = STOP_TIME,
         record: Sequence[str] = DEFAULT_RECORD,
         overrides: Mapping[str, Mapping[str, float]] | None = None,
-        quiet: bool = True) -> np.ndarray:
+        quiet: bool = True, isolated: bool = True,
+        timing: dict | None = None) -> np.ndarray:
     """Run one SSD of the unpacked package with libcosim and record Real variables.
+
+    By default (``isolated``) libcosim runs in a child process. When its execution ends,
+    libcosim unloads the FMUs' libraries, and pythonfmu 0.7 then leaves the host
+    interpreter damaged for a later instance of the same FMUs in that process (seen: a
+    segmentation fault in ``fmi2Instantiate`` of IRB6 by the orchestrator or fmpy after
+    a libcosim run, "type object 'JointPlant' has no attribute '__mro__'"), which is how
+    the comparisons use it.
 
     Parameters
     ----------
@@ -67,6 +100,11 @@ def run(ssd: str | Path, step_size: float = STEP_SIZE, stop_time: float = STOP_T
         parameter bindings), e.g. :data:`scenarios.monolithic.NOISE_OFF`.
     quiet : bool
         Lower libcosim's log level to errors.
+    isolated : bool
+        Run in a child process (default); False runs in this one.
+    timing : dict, optional
+        Receives ``"wall"``: the seconds of the run itself (load, steps, unload), without
+        the child's start.
 
     Returns
     -------
@@ -78,10 +116,14 @@ def run(ssd: str | Path, step_size: float = STEP_SIZE, stop_time: float = STOP_T
     LibcosimError
         The SSD cannot be loaded, a pattern or override names nothing, or a step fails.
     """
+    if isolated:
+        return _run_child(ssd, timing, step_size=step_size, stop_time=stop_time,
+                          record=list(record), overrides=overrides, quiet=quiet)
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
+    t0 = time.perf_counter()
     ssd = Path(ssd)
     if not ssd.is_file():
         raise LibcosimError(f"{ssd}: no such SSD file")
@@ -137,4 +179,26 @@ def run(ssd: str | Path, step_size: float = STEP_SIZE, stop_time: float = STOP_T
     result = np.empty(n_steps, dtype=[(c, "f8") for c in names])
     for j, c in enumerate(names):
         result[c] = data[:, j]
+    del execution, observer  # libcosim unloads the FMUs now
+    if timing is not None:
+        timing["wall"] = time.perf_counter() - t0
     return result
+
+
+def _run_child(ssd: str | Path, timing: dict | None, **kwargs) -> np.ndarray:
+    """:func:`run` in a child process; its LibcosimError, or how it ended, re-raised here."""
+    ssd = Path(ssd)
+    with tempfile.TemporaryDirectory(prefix="libcosim_run_") as tmp:
+        out = Path(tmp) / "result.npy"
+        done = subprocess.run([sys.executable, "-c", _CHILD,
+                               json.dumps({"ssd": str(ssd), **kwargs}), str(out)],
+                              capture_output=True, text=True)
+        if done.returncode == 3:
+            raise LibcosimError(done.stderr.strip())
+        if done.returncode != 0 or not out.is_file():
+            tail = "\n".join(done.stderr.strip().splitlines()[-12:])
+            raise LibcosimError(f"{ssd}: the libcosim process ended with status "
+                                f"{done.returncode}:\n{tail}")
+        if timing is not None:
+            timing["wall"] = float(done.stdout.split()[-1])
+        return np.load(out)
