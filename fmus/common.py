@@ -732,7 +732,8 @@ class CoopSlave(Fmi2Slave):
             self.error(f"{self.modelName}: input {bad} is not finite; step at t = "
                        f"{current_time} refused")
             return False
-        if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
+        # The end time finite: the step size and time are (a NaN fails the comparison).
+        if not (step_size > 0.0 and math.isfinite(current_time + step_size)):
             self.error(f"{self.modelName}: communication step from t = {current_time} s by "
                        f"{step_size} s refused: the step size must be positive and both "
                        "finite")

@@ -431,3 +431,12 @@ def test_each_fmu_reads_its_own_bundle_when_an_earlier_ones_folder_is_gone(fmu_p
                           text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr[-3000:]
     assert [line.split()[0] for line in done.stdout.splitlines()] == paths, done.stdout
+
+
+@pytest.mark.parametrize("t", [math.inf, -math.inf, math.nan])
+def test_a_step_from_a_time_that_is_not_finite_is_refused(open_fmu, t):
+    fmu = open_fmu("IRB6").init()
+    with pytest.raises(FMICallException) as err:
+        fmu.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=0.001)
+    assert err.value.status == 2
+    assert any(f"step from t = {t} s by 0.001 s refused" in text for _, text in fmu.messages)
