@@ -54,19 +54,18 @@ def _pattern(glob: str) -> re.Pattern:
 #: Runs :func:`run` in a child process (argv: a JSON of its arguments, the .npy file to
 #: write); a LibcosimError is printed and exits 3.
 _CHILD = """
-import json, sys, time
+import json, sys
 import numpy as np
 from scenarios.cosim_libcosim import LibcosimError, run
 from orchestrator.process import exit_process
-kwargs = json.loads(sys.argv[1])
-t0 = time.perf_counter()
+timing = {}
 try:
-    result = run(isolated=False, **kwargs)
+    result = run(isolated=False, timing=timing, **json.loads(sys.argv[1]))
 except LibcosimError as exc:
     print(exc, file=sys.stderr, flush=True)
     exit_process(3)
 np.save(sys.argv[2], result)
-print(time.perf_counter() - t0, flush=True)
+print(timing["wall"], flush=True)
 exit_process(0)
 """
 

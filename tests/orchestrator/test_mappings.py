@@ -197,10 +197,13 @@ def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, tes
     fmu = tmp_path / "TypedEnum.fmu"
     fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
 
-    def typed(name):
+    def typed(name, params=""):
         return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
-                           w.connector("i_out", "output", None))
-    text = w.ssd(w.system("top", [typed("t1"), typed("t2")],
+                           w.connector("i_out", "output", None), params=params)
+    # t1 puts out item high (2), which t2 passes on: what arrives went through S.
+    t1 = typed("t1", w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("offset", "Integer", 2)))))
+    text = w.ssd(w.system("top", [t1, typed("t2")],
                           [w.connection("t1.i_out", "S"), w.connection("S", "t2.i_in")],
                           [w.connector("S", "inout", declared).replace(
                               "<ssc:Enumeration", '<ssc:Enumeration name="Mode"')]),
@@ -212,4 +215,4 @@ def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, tes
                                                        r"values"):
             run(ssp)
     else:
-        assert (run(ssp)["t2.i_out"] == 0).all()
+        assert (run(ssp, algorithm="gauss-seidel")["t2.i_out"] == 2).all()
