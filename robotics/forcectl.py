@@ -4,7 +4,8 @@ The IRB 2000 follows the IRB 6 by parallel force/motion control: the built-in jo
 position controllers do the motion, an outer force loop modifies their references
 (thesis 4.3: "the modified trajectory is then obtained by X_ref - X_mod"). Three laws
 act per degree of freedom on a 6-vector (translation x, y, z, rotation about x, y, z of
-the contact frame = the IRB 2000 TCP frame):
+the contact frame = the IRB 2000 TCP frame; the thesis' gamma, beta, alpha of 5.4, whose
+5.5 lists the activation parameters as "alpha-, beta- and gamma-rotation"):
 
 * **direct force** (thesis 4.3.1, Figure 4.2, Siciliano and Villani): PI control of the
   force error with anti-windup by tracking (Astrom and Hagglund form)::
@@ -118,7 +119,9 @@ __all__ = [
 #: Number of Cartesian degrees of freedom: x, y, z translation, rotation about x, y, z.
 N_DOF = 6
 
-#: Direct force PI gain, m/N and rad/(N.m) (thesis 5.5: [0.5 x3] mm/N, [1e-5 x3] rad/(N.mm)).
+#: Direct force PI gain, m/N and rad/(N.m). Thesis 5.5 gives [0.5 x3, 1e-5 x3] without units;
+#: like every gain below, they are read in the thesis' mm and N.mm (mm/N, rad/(N.mm)): it
+#: wants the impedance stiffness below the beam's, which 0.7 N/mm < 4 N/mm satisfies.
 DIRECT_FORCE_KC = np.array([5e-4, 5e-4, 5e-4, 1e-2, 1e-2, 1e-2])
 #: Direct force integral time, s (thesis 5.5: [0.3 x3, 0.5 x3] s); the tracking time Tt = Ti.
 DIRECT_FORCE_TI = np.array([0.3, 0.3, 0.3, 0.5, 0.5, 0.5])
@@ -126,11 +129,13 @@ DIRECT_FORCE_TI = np.array([0.3, 0.3, 0.3, 0.5, 0.5, 0.5])
 #: (5.7 deg) keep the beam force within the JR3 range (200 N at 4 N/mm, 100 N.m at 1e6 N.mm/rad
 #: would exceed its 40 N.m, but the rotational loop never gets there in the experiments).
 DIRECT_FORCE_LIMIT = np.array([0.05, 0.05, 0.05, 0.1, 0.1, 0.1])
-#: Impedance stiffness, N/m and N.m/rad (thesis 5.5: [0.7 x3] N/mm, [1e5 x3] N.mm/rad).
+#: Impedance stiffness, N/m and N.m/rad (thesis 5.5: [0.7 x3, 1e5 x3], read as N/mm, N.mm/rad).
 IMPEDANCE_K = np.array([700.0, 700.0, 700.0, 100.0, 100.0, 100.0])
-#: Impedance damping, N.s/m and N.m.s/rad (thesis 5.5: [0.01 x3] N.s/mm, [5e2 x3] N.mm.s/rad).
+#: Impedance damping, N.s/m and N.m.s/rad (thesis 5.5: [0.01 x3, 5e2 x3], read as N.s/mm and
+#: N.mm.s/rad).
 IMPEDANCE_D = np.array([10.0, 10.0, 10.0, 0.5, 0.5, 0.5])
-#: Admittance damping, N.s/m and N.m.s/rad (thesis 5.5: [0.7 x3] N.s/mm, [5e4 x3] N.mm.s/rad).
+#: Admittance damping, N.s/m and N.m.s/rad (thesis 5.5: [0.7 x3, 5e4 x3], read as N.s/mm and
+#: N.mm.s/rad).
 ADMITTANCE_D = np.array([700.0, 700.0, 700.0, 50.0, 50.0, 50.0])
 
 _MAX_PHASES = 8

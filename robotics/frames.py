@@ -261,8 +261,14 @@ def wrench_transmission(T_ab) -> np.ndarray:
 
     ``wrench_a = wrench_transmission(T_ab) @ wrench_b`` with ``F_a = R F_b`` and
     ``M_a = R M_b + p_ab x (R F_b)``: the same force system, moments taken about the
-    origin of *a*. It is the transpose of :func:`velocity_transmission` (the thesis'
-    force Jacobian), so ``wrench_a . twist_a == wrench_b . twist_b``.
+    origin of *a*. It is the transpose of :func:`velocity_transmission`, so
+    ``wrench_a . twist_a == wrench_b . twist_b``.
+
+    The thesis (2.1.3, after Craig) calls this very matrix, ``[[R, 0], [P x R, R]]``,
+    the Jacobian for *velocity* transmission: it is one for twists ordered ``[w, v]``.
+    With wrenches ordered ``[F, M]`` and twists ``[v, w]``, as here, it transmits
+    wrenches, and its transpose, the thesis' force Jacobian of 2.1.4, is
+    :func:`velocity_transmission` (twists ``[v, w]``).
     """
     T_ab = np.asarray(T_ab, dtype=float)
     R = T_ab[:3, :3]

@@ -121,9 +121,11 @@ class JointSpline:
         delta = (self.knots[i + 1] - self.knots[i])[:, None]
         s = (l - self.knots[i])[:, None]
         q0, q1, d0, d1 = self.q0[i], self.q1[i], self.d0[i], self.d1[i]
-        # Thesis 3.2: phi = c3 s^3 + c2 s^2 + d0 s + q0 with
+        # Thesis 3.2, step 3: phi = c3 s^3 + c2 s^2 + d0 s with
         # c3 = (2 (q0 - q1) + delta (d0 + d1)) / delta^3,
-        # c2 = -(3 (q0 - q1) + delta (2 d0 + d1)) / delta^2.
+        # c2 = -(3 (q0 - q1) + delta (2 d0 + d1)) / delta^2;
+        # the thesis leaves out the constant term q0, which the Hermite cubic through
+        # (l_k, q0) and (l_k+1, q1) needs (with it phi(delta) = q1).
         c3 = (2.0 * (q0 - q1) + delta * (d0 + d1)) / delta**3
         c2 = -(3.0 * (q0 - q1) + delta * (2.0 * d0 + d1)) / delta**2
         if order == 0:

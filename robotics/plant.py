@@ -2,8 +2,10 @@
 
 Thesis 5 (introduction): "both robots are PID position-controlled internally, the IRB 2000
 robot is modelled as six decoupled first order systems and the IRB 6 robot is modelled as
-five decoupled first order systems". Per joint, with time constant ``T`` and the
-velocity reference as feed-forward (zero for the IRB 6)::
+five decoupled first order systems". The thesis gives no equation; ours, per joint, with
+time constant ``T`` (our choice too) and the velocity reference as feed-forward (zero for
+the IRB 6; in 4.1 the robot's own controller is a cascade of position and velocity
+loops)::
 
     dq/dt = qd_ref + (q_ref - q) / T
 

@@ -24,7 +24,10 @@ Methods
     ramped down linearly over the last five samples to reach 0 at the end (``path2traj``).
     Unlike ``linearprog5``, every row of the horizon uses the path derivatives of its own
     sample (the thesis reuses the current sample's), and the acceleration row of sample ``k``
-    uses ``a_k`` (``linearprog5`` puts ``a_i`` in every row).
+    uses ``a_k`` (``linearprog5`` puts ``a_i`` in every row). The ramp is a cap on the speed
+    of each of the last five samples, seen by every LP whose horizon reaches them;
+    ``path2traj`` instead lowers ``vmax`` for the whole horizon, and only in the LPs of
+    those five samples.
 ``"symmetric"`` (thesis)
     The same receding LP from the first sample forwards and from the last sample backwards
     (on the reversed path). The profile is the slower of the two at each sample: the passes

@@ -224,3 +224,31 @@ def test_6_direct_force_follows_a_varying_f_ref_faster_than_admittance(summary):
     adm = [summary["admittance_fref_varying"][f"lag[{i + 1}]"] for i in range(6)]
     text = f"best-fit lags: direct force {df} s, admittance {adm} s"
     assert np.mean(df) < np.mean(adm), text
+
+
+# The beam's damper -----------------------------------------------------------------------
+# Not a claim of 5.6: the reason the experiments bind D = 0 (README, "The beam runs without
+# its damper"). With the thesis' D = 0.1 N.s/mm the direct force loop diverges through the
+# communication step; the other schemes run with it and barely change.
+
+THESIS_DAMPER = {f"contact.D[{i}]": 100.0 for i in (1, 2, 3)}
+
+
+def test_the_thesis_damper_makes_direct_force_diverge(runs, ssp_package):
+    name = "direct_force_fref0"
+    damped = run(ssp_package, ssd=ex.experiment(name).ssd, parameters=THESIS_DAMPER,
+                 record=["contact.F_contact[*]"])
+    peak = float(np.abs(wrench(damped)[:, :3]).max())
+    without = float(np.abs(wrench(runs[name])[:, :3]).max())
+    # 10 times the undamped peak: the loop of gain Kc D / T = 1.7 per step diverged.
+    assert peak > 10 * without, (f"{name}: peak |F| {peak:.4g} N with the thesis' damper, "
+                                 f"{without:.4g} N without: expected divergence")
+
+
+@pytest.mark.parametrize("name", ["position_fref0", "impedance_fref0", "admittance_fref0"])
+def test_the_thesis_damper_changes_the_other_schemes_little(runs, ssp_package, name):
+    damped = run(ssp_package, ssd=ex.experiment(name).ssd, parameters=THESIS_DAMPER,
+                 record=["contact.F_contact[*]"])
+    with_d, without = forces(damped), forces(runs[name])
+    assert abs(with_d - without) <= 0.05 * without, (
+        f"{name}: RMS |F| {with_d:.4g} N with the thesis' damper, {without:.4g} N without")
