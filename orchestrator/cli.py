@@ -13,9 +13,10 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Sequence
 
-from orchestrator.errors import Interrupted, SspError
+from orchestrator.errors import Interrupted, SspError, SspWarning
 
 EXPERIMENT_RULE = """\
 experiment rule: start time = --start-time, else the SSD DefaultExperiment startTime,
@@ -295,6 +296,19 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _show_warning(command: str):
+    """``warnings.showwarning`` printing an :class:`SspWarning` as the CLI's other
+    messages (``orchestrator run: warning: ...``), others as Python does."""
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, SspWarning):
+            print(f"orchestrator {command}: warning: {message}", file=sys.stderr)
+        else:
+            default(message, category, filename, lineno, file, line)
+    return show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``orchestrator`` console script.
 
@@ -311,7 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     handlers = {"run": _run, "validate": _validate, "info": _info}
     try:
-        return handlers[args.command](args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning(args.command)
+            return handlers[args.command](args)
     except Interrupted as exc:
         print(f"orchestrator {args.command}: interrupted: {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.reason, signal.SIGINT))

@@ -94,6 +94,9 @@ class SystemConfig:
     experiment: Experiment
     source: str = ""
     resources: object | None = field(default=None, repr=False, compare=False)
+    #: What the package asks for that the run ignores, as the SSP standard says (parameter
+    #: names of its bindings that match no variable), one text each.
+    warnings: list[str] = field(default_factory=list)
 
     def close(self) -> None:
         """Release ``resources`` (remove a temporary extraction folder)."""

@@ -11,6 +11,13 @@ class SspError(Exception):
     """Base class of every error the orchestrator reports to its user."""
 
 
+class SspWarning(UserWarning):
+    """Something the package asks for that the run ignores, as the SSP standard says (a
+    parameter name of a binding that matches no variable). :func:`orchestrator.loader.load`
+    issues one per item of ``SystemConfig.warnings``; the CLI prints them as
+    ``warning: ...``."""
+
+
 class PackageError(SspError):
     """The SSP package itself is unusable: not a zip or folder, unsafe entries, too large."""
 

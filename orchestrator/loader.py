@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from .build import parse_start
 from .config import Experiment, SystemConfig
-from .errors import SystemStructureError
+from .errors import SspWarning, SystemStructureError
 from .package import Limits, Package, open_package
 from .parameters import override_set, resolve_parameters
 from .ssd import ParameterSet, read_ssd, read_ssv
@@ -134,7 +135,10 @@ def load_package(package: Package, ssd: str | None = None,
                 else "the system structure" if problems else "the parameter overrides")
         raise SystemStructureError(problems + wrong, f"{package.source} ({path.name})", what)
     experiment = _experiment(doc, flat)
-    return build_config(flat, conns, values, experiment)
+    config = build_config(flat, conns, values, experiment)
+    for text in config.warnings:
+        warnings.warn(text, SspWarning, stacklevel=2)
+    return config
 
 
 def load(path: str | os.PathLike, ssd: str | None = None,

@@ -17,10 +17,12 @@ The rules come from the normative documentation of ``ssd:ParameterBindings`` in 
   at a higher level of the hierarchy override lower ones (system over subsystem over
   component).
 
-Deliberately stricter than the standard (which ignores names that match nothing): a
-name that matches no variable or connector, a value of the wrong type, or a binding
-to a variable that may not be set before initialization (FMI 2.0: variability
-``constant``, or initial ``calculated``) is a validation problem.
+A name of the package's bindings that matches no variable or connector is ignored, as the
+standard says, and reported as a warning (``SystemConfig.warnings``): a parameter set may
+serve several systems. A value of the wrong type, or a binding to a variable that may not
+be set before initialization (FMI 2.0: variability ``constant``, or initial
+``calculated``) is a validation problem; so is any name of the user's overrides that
+matches nothing (most likely a typing error there).
 
 Values are typed for the FMU variable: Real -> float, Integer and Enumeration -> int
 (an SSV Enumeration names the item; the FMU's enumeration type gives its value),
@@ -58,6 +60,7 @@ from .ssd import (
 )
 from .units import UnitError, conversion
 from .validate import (
+    _MAPS_FOR,
     Flat,
     FlatComponent,
     Key,
@@ -132,8 +135,34 @@ def _load(flat: Flat, binding: ParameterBindingDef, problems: list[str],
     return values, mapping
 
 
-def _apply_map(t: ValueMap, value: Value) -> Value:
-    return t.entries.get(value, value)
+def _mapped(t: ValueMap, var: ModelVariable, value: Value, before: bool) -> Value:
+    """``value`` through the value map ``t`` for a parameter of ``var``'s type; raises
+    ValueError with a reason.
+
+    As on connections (SSP 1.0, SystemStructureCommon.xsd): a Boolean map applies to
+    Boolean values, an Integer map to Integer and Enumeration values (an item by its
+    value), an Enumeration map to Enumeration items by name. ``before``: the call made
+    before the value is typed for the variable (an Enumeration map renames the item the
+    parameter set names), else after it (the other maps, on the typed value).
+    """
+    kind = fmi_type(var)
+    if t.kind not in _MAPS_FOR.get(kind, ()):
+        fits = " and ".join(k for k, takes in _MAPS_FOR.items() if t.kind in takes)
+        raise ValueError(f"{t.kind}MappingTransformation on {_a(kind)} parameter (it "
+                         f"applies to {fits} values)")
+    if before != (t.kind == "Enumeration"):
+        return value
+    result = t.entries.get(value, value)
+    if kind == "Enumeration" and not before and var.declaredType is not None:
+        items = {int(i.value) for i in var.declaredType.items}
+        if result not in items:
+            raise ValueError(f"the mapping takes {value!r} to {result!r}, the value of no "
+                             f"item of {var.declaredType.name}")
+    return result
+
+
+#: The reason :func:`_targets` gives for a name that matches nothing (the identical object).
+_NO_MATCH = "no element or system connector of that name"
 
 
 def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
@@ -168,7 +197,7 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
                                                     or len(element.name) > len(best.name)):
             best = element
     if best is None:
-        return "no element or system connector of that name"
+        return _NO_MATCH
     rest = name[len(best.name) + 1:]
     if isinstance(best, SystemDef):
         return _targets(flat, (*path, best.name), best, rest)
@@ -306,8 +335,7 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
             if entry is not None:
                 name = entry.target
                 suppress = entry.suppress_unit_conversion
-                if isinstance(entry.transformation, ValueMap):
-                    value = _apply_map(entry.transformation, value)
+            t = entry.transformation if entry is not None else None
             where = pv.location
             if isinstance(element, ComponentDef):
                 full = ".".join(path)
@@ -319,6 +347,10 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                 scope = ".".join(path) or element.name
                 if depth < 0:  # an override: names are the user's, not a binding's
                     problems.append(f"{where}: {name!r}: {targets} in system {scope!r}")
+                elif targets is _NO_MATCH:
+                    flat.warnings.append(f"{where}: parameter {name!r} bound at {scope!r} "
+                                         f"matches no element or system connector: the "
+                                         f"binding of it is ignored")
                 else:
                     problems.append(f"{where}: parameter {name!r} bound at {scope!r}: "
                                     f"{targets}")
@@ -333,8 +365,9 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                         problems.append(f"{where}: {comp.name} ({comp.definition.source}) "
                                         f"has no variable {var_name!r}")
                     else:
-                        problems.append(f"{where}: {label}: parameter binding to an unknown "
-                                        f"FMU variable")
+                        flat.warnings.append(f"{where}: {label}: {comp.definition.source!r} "
+                                             f"has no variable {var_name!r}: the binding "
+                                             f"of it is ignored")
                     continue
                 if not settable(var):
                     problems.append(f"{where}: {label}: parameter binding to a "
@@ -348,12 +381,16 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                 to_unit = via_unit or variable_unit(var) or (
                     connector.unit if connector is not None else None)
                 try:
-                    final = _convert(flat, comp, var, value, pv.type, pv.unit, pset, suppress,
-                                     to_unit)
+                    mapped = value
+                    if isinstance(t, ValueMap):
+                        mapped = _mapped(t, var, value, before=True)
+                    final = _convert(flat, comp, var, mapped, pv.type, pv.unit, pset,
+                                     suppress, to_unit)
+                    if isinstance(t, ValueMap):
+                        final = _mapped(t, var, final, before=False)
                 except ValueError as exc:
                     problems.append(f"{where}: {label}: {exc}")
                     continue
-                t = entry.transformation if entry is not None else None
                 if isinstance(t, LinearMap) or route != (1.0, 0.0):
                     if fmi_type(var) != "Real":
                         problems.append(f"{where}: {label}: a LinearTransformation applies "

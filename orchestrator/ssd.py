@@ -3,8 +3,10 @@
 Every file is read with a hardened lxml parser (no entity expansion, no DTD, no network,
 no huge trees; a document with a ``<!DOCTYPE`` is refused outright) and first validated
 against the SSP 1.0 XSD schemas that fmpy ships (``fmpy/ssp/schema``). SSP 2.0 keeps the
-SSP1 namespaces and changes only the ``version`` attribute, which the 1.0 schemas restrict
-to ``1.x``; a ``2.x`` document is validated with its version read as ``1.0``.
+SSP1 namespaces, so a ``2.x`` document is validated with its version (which the 1.0
+schemas restrict to ``1.x``) read as ``1.0``: one that uses only the elements of SSP 1.0
+runs, and the types SSP 2.0 adds for FMI 3.0 (``ssc:Float64``, ``ssv:Int32`` ...) are
+reported by name as not supported.
 Inline ``ssv:ParameterSet`` and ``ssm:ParameterMapping`` content, which the SSD schema
 accepts as "any" (an XSD 1.0 limitation), is validated against its own schema as well.
 
@@ -280,8 +282,22 @@ def schema_problems(root: etree._Element, kind: str, display: str) -> list[str]:
     schema = _schema(kind)
     if not schema.validate(etree.ElementTree(checked)):
         for entry in schema.error_log:
-            problems.append(f"{display}:{entry.line}: schema: {entry.message}")
+            newer = _SSP2_TYPE.match(entry.message)
+            if newer:
+                prefix = "ssc" if newer["ns"] == "Common" else "ssv"
+                problems.append(f"{display}:{entry.line}: <{prefix}:{newer['type']}>: "
+                                f"{newer['type']} is a type of SSP 2.0 (for FMI 3.0), not "
+                                f"supported: the types are those of SSP 1.0 and FMI 2.0 "
+                                f"(Real, Integer, Boolean, String, Enumeration)")
+            else:
+                problems.append(f"{display}:{entry.line}: schema: {entry.message}")
     return problems
+
+
+#: A schema error about an element of a type SSP 2.0 adds (its GTypeChoice, after FMI 3.0).
+_SSP2_TYPE = re.compile(
+    r"Element '\{http://ssp-standard\.org/SSP1/SystemStructure(?P<ns>Common|ParameterValues)"
+    r"\}(?P<type>Float32|Float64|U?Int(?:8|16|32|64)|Clock)'")
 
 
 def _loc(display: str, elem: etree._Element, what: str | None = None) -> Location:
@@ -423,6 +439,12 @@ def mapping_from_element(root: etree._Element, display: str,
             for e in root.findall("ssm:MappingEntry", NS)]
 
 
+#: The MIME types of SSV and SSM files (SSP 1.0, ParameterBinding and ParameterMapping
+#: ``type``, their defaults): the only formats of parameter values and mappings read.
+SSV_TYPE = "application/x-ssp-parameter-set"
+SSM_TYPE = "application/x-ssp-parameter-mapping"
+
+
 def _bindings(elem: etree._Element, display: str, problems: list[str]) -> list[ParameterBindingDef]:
     result = []
     holder = elem.find("ssd:ParameterBindings", NS)
@@ -430,6 +452,15 @@ def _bindings(elem: etree._Element, display: str, problems: list[str]) -> list[P
         return result
     for b in holder.findall("ssd:ParameterBinding", NS):
         loc = _loc(display, b)
+        btype = b.get("type", SSV_TYPE)
+        m = b.find("ssd:ParameterMapping", NS)
+        mtype = m.get("type", SSM_TYPE) if m is not None else SSM_TYPE
+        if btype != SSV_TYPE or mtype != SSM_TYPE:  # another format: nothing to read here
+            what, given, known = (("parameter binding", btype, SSV_TYPE) if btype != SSV_TYPE
+                                  else ("parameter mapping", mtype, SSM_TYPE))
+            problems.append(f"{_loc(display, b if btype != SSV_TYPE else m)}: unsupported "
+                            f"{what} type {given!r} (only {known!r})")
+            continue
         values = None
         inline = b.find("ssd:ParameterValues", NS)
         source = b.get("source")
@@ -446,11 +477,7 @@ def _bindings(elem: etree._Element, display: str, problems: list[str]) -> list[P
                 problems.append(f"{loc}: both a source {source!r} and inline ParameterValues")
         elif not source:
             problems.append(f"{loc}: neither a source nor inline ParameterValues")
-        btype = b.get("type", "application/x-ssp-parameter-set")
-        if btype != "application/x-ssp-parameter-set":
-            problems.append(f"{loc}: unsupported parameter binding type {btype!r}")
         mapping, mapping_source = None, None
-        m = b.find("ssd:ParameterMapping", NS)
         if m is not None:
             mapping_source = m.get("source")
             inline_map = m.find("ssm:ParameterMapping", NS)

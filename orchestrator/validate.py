@@ -139,6 +139,9 @@ class Flat:
     systems: dict[tuple, SystemDef] = field(default_factory=dict)
     edges: list[Edge] = field(default_factory=list)
     problems: list[tuple[int, str]] = field(default_factory=list)
+    #: What the package asks for that is ignored, as the standard says (reported, not
+    #: refused): parameter names of its bindings that match no variable.
+    warnings: list[str] = field(default_factory=list)
     ssd_references: int = 0
     ssd_limit_reported: bool = False
     ssd_components: int = 0
@@ -335,7 +338,26 @@ def _walk(flat: Flat, system: SystemDef, path: tuple) -> None:
         end = _key(flat, path, system, conn.end_element, conn.end_connector, conn, "end",
                    by_name)
         if start is not None and end is not None:
+            if (_role(conn.start_element, start[1]) == "sink"
+                    and _role(conn.end_element, end[1]) == "source"):
+                start, end = end, start  # written from its target: the data flows back
             flat.edges.append(Edge(start[0], end[0], start[1], end[1], conn))
+
+
+#: Which end of a connection a connector kind is, on an element of the system (a component
+#: or a nested system) and on the system itself, seen from inside it. An element's
+#: parameter may be either (it feeds an input, or a system connector sets it).
+_ELEMENT_ROLE = {"output": "source", "calculatedParameter": "source", "input": "sink"}
+_OWN_ROLE = {"input": "source", "parameter": "source", "output": "sink",
+             "calculatedParameter": "sink"}
+
+
+def _role(element: str | None, connector: ConnectorDef) -> str | None:
+    """``"source"`` or ``"sink"`` of the data flow at this end of a connection, by the
+    connector's kind (``inout`` and unknown kinds: None). SSP 1.0 (``ssd:Connection``):
+    start and end do not denote the direction of the data flow, the kinds do; so a
+    connection written from an input to an output is taken the other way round."""
+    return (_OWN_ROLE if element is None else _ELEMENT_ROLE).get(connector.kind)
 
 
 def flatten(doc: SsdDocument, package: Package) -> Flat:
@@ -814,6 +836,15 @@ def connections(flat: Flat) -> list[Connection]:
             target = flat.variable(end)
             if target is None:
                 continue
+            if target[1].causality == "parameter":
+                # SSP 1.0 allows it (ssd:Connection: calculatedParameter or parameter to
+                # parameter); it would need the FMUs initialized in the order of the
+                # connections, which this orchestrator does not do.
+                flat.problem(edge.definition.location,
+                             f"{end_name}: connection from {start_name} to a parameter: "
+                             f"connections to parameters are not supported (give its value "
+                             f"in a ParameterBinding)")
+                continue
             if target[1].causality != "input":
                 flat.problem(edge.definition.location,
                              f"{end_name}: connection target is a {target[1].causality!r} "
@@ -870,4 +901,5 @@ def build_config(flat: Flat, conns: list[Connection],
         name: ComponentConfig(name, comp.fmu, dict(parameters.get(name, {})),
                               comp.definition.location)
         for name, comp in flat.components.items()}
-    return SystemConfig(flat.doc.name, components, conns, experiment, flat.package.source)
+    return SystemConfig(flat.doc.name, components, conns, experiment, flat.package.source,
+                        warnings=list(flat.warnings))

@@ -81,6 +81,20 @@ def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
     assert "valid (1 components, 0 connections)" in captured.out
 
 
+@pytest.mark.parametrize("command", ["run", "validate", "info"])
+def test_an_ignored_binding_is_one_warning_line(tmp_path, test_fmus, capsys, command):
+    comps = [("g", "Gain", [IN, OUT], [("k", "Real", 2.0), ("gian", "Real", 3.0)])]
+    ssp = package(tmp_path, test_fmus, comps, [])
+    args = ["--output", str(tmp_path / "r.csv"), "--step-size", "0.5"] if command == "run" \
+        else []
+    assert main([command, str(ssp), *args]) == 0
+    err = capsys.readouterr().err
+    assert (f"orchestrator {command}: warning: SystemStructure.ssd:") in err
+    assert ("g.gian: 'resources/Gain.fmu' has no variable 'gian': the binding of it is "
+            "ignored\n") in err
+    assert "SspWarning" not in err and "warnings.warn" not in err
+
+
 def test_validate_reports_an_algebraic_loop(tmp_path, test_fmus, capsys):
     comps = [("a", "Gain", [IN, OUT], []), ("b", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [("a.y", "b.u"), ("b.y", "a.u")])

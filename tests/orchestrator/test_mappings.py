@@ -216,3 +216,47 @@ def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, tes
             run(ssp)
     else:
         assert (run(ssp, algorithm="gauss-seidel")["t2.i_out"] == 2).all()
+
+
+def _enum_parameter(tmp_path, test_fmus, value, transformation):
+    """Typed of enumeration Mode (low 1, high 2, off 7) with i_in's start value bound to
+    the Enumeration ``value`` through a ParameterMapping holding ``transformation``."""
+    fmu = tmp_path / "TypedEnum.fmu"
+    fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
+    mapping = w.parameter_mapping(w.mapping_entry("mode", "i_in", transformation))
+    t = w.component("t", "resources/T.fmu", w.connector("i_out", "output", None),
+                    params=w.bindings(w.binding(values=w.parameter_set(
+                        w.parameter("mode", "Enumeration", value)), mapping=mapping)))
+    text = w.ssd(w.system("top", [t]), stop=0.1, step_annotation=0.1)
+    return w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+
+
+@pytest.mark.parametrize("value,transformation,expected", [
+    ("high", w.value_map("Integer", [(2, 7)]), 7),   # an item by its value
+    ("low", w.value_map("Integer", [(2, 7)]), 1),    # not in the map: passes
+    ("high", w.value_map("Enumeration", [("high", "low")]), 1),  # by item name
+])
+def test_a_parameter_mapping_maps_an_enumeration_value(tmp_path, test_fmus, value,
+                                                       transformation, expected):
+    # SSP 1.0, SystemStructureCommon.xsd: an IntegerMappingTransformation "is valid for
+    # parameters of integer and enumeration type"; t.i_out = i_in + offset (0).
+    result = run(_enum_parameter(tmp_path, test_fmus, value, transformation))
+    assert (result["t.i_out"] == expected).all()
+
+
+def test_a_parameter_mapping_that_does_not_fit_is_named(tmp_path, test_fmus):
+    ssp = _enum_parameter(tmp_path, test_fmus, "high", w.value_map("Integer", [(2, 5)]))
+    with pytest.raises(SystemStructureError, match=r"t\.i_in: the mapping takes 2 to 5, the "
+                                                   r"value of no item of Mode"):
+        run(ssp)
+    typed = w.component("t", "resources/Typed.fmu", params=w.bindings(w.binding(
+        values=w.parameter_set(w.parameter("gain", "Real", 2.0)),
+        mapping=w.parameter_mapping(w.mapping_entry(
+            "gain", "gain", w.value_map("Integer", [(2, 7)]))))))
+    ssp = w.write_ssp(tmp_path / "r.ssp", {
+        "SystemStructure.ssd": w.ssd(w.system("top", [typed]), stop=0.1),
+        "resources/Typed.fmu": test_fmus["Typed"]})
+    with pytest.raises(SystemStructureError, match=r"t\.gain: IntegerMappingTransformation "
+                                                   r"on a Real parameter \(it applies to "
+                                                   r"Integer and Enumeration values\)"):
+        run(ssp)

@@ -10,7 +10,7 @@ import shutil
 import pytest
 import sspwriter as w
 
-from orchestrator.errors import SystemStructureError
+from orchestrator.errors import SspWarning, SystemStructureError
 from orchestrator.loader import load
 
 R = "resources/"
@@ -213,22 +213,41 @@ def test_binding_problems(make_package):
         unit_defs=UNITS)
     loc = w.line_of
     problems = problems_of(make_package, text, fmus=["Gain", "Typed"])
-    first = loc(text, 'name="ghost.k"')
-    nope, y, k = (loc(text, f'<ssv:Parameter name="{n}"') for n in ("nope", "y", "k"))
+    y, k = (loc(text, f'<ssv:Parameter name="{n}"') for n in ("y", "k"))
     binding = loc(text, 'source="missing.ssv"')
+    # The names that match nothing (ghost.k, g.nope) are ignored: see the test below.
     assert problems == [
-        f"SystemStructure.ssd:{first} <Parameter>: parameter 'ghost.k' bound at 'root': no "
-        f"element or system connector of that name",
         f"SystemStructure.ssd:{binding} <ParameterBinding>: parameter file 'missing.ssv' not "
         f"found in the package",
-        f"SystemStructure.ssd:{nope} <Parameter>: g.nope: parameter "
-        f"binding to an unknown FMU variable",
         f"SystemStructure.ssd:{y} <Parameter>: g.y: parameter binding "
         f"to a 'output' variable with initial 'calculated' and variability 'continuous', "
         f"which cannot be set before initialization",
         f"SystemStructure.ssd:{k} <Parameter>: g.k: type mismatch: "
         f"Integer value for a Real variable",
     ]
+
+
+def test_names_that_match_nothing_are_ignored_with_a_warning(make_package):
+    # SSP 1.0, ParameterBindings: names of a parameter source that match no variable "are
+    # ignored"; one set may serve several systems. Each is reported, with its line.
+    text = w.ssd(w.system("root", [gain("g", inline(real("nope", 1.0), real("k", 2.0)))],
+                          params=w.bindings(inline(real("ghost.k", 1.0),
+                                                   real("g.also_nope", 3.0)))))
+    loc = w.line_of
+    with pytest.warns(SspWarning) as caught:
+        config = load(make_package({"SystemStructure.ssd": text}, fmus=["Gain"]))
+    assert config.components["g"].parameters == {"k": 2.0}
+    ghost, also, nope = (loc(text, f'name="{n}"') for n in ("ghost.k", "g.also_nope", "nope"))
+    expected = [
+        f"SystemStructure.ssd:{ghost} <Parameter>: parameter 'ghost.k' bound at 'root' matches "
+        f"no element or system connector: the binding of it is ignored",
+        f"SystemStructure.ssd:{also} <Parameter>: g.also_nope: 'resources/Gain.fmu' has no "
+        f"variable 'also_nope': the binding of it is ignored",
+        f"SystemStructure.ssd:{nope} <Parameter>: g.nope: 'resources/Gain.fmu' has no "
+        f"variable 'nope': the binding of it is ignored",
+    ]
+    assert sorted(config.warnings) == sorted(expected)
+    assert sorted(str(c.message) for c in caught) == sorted(expected)
 
 
 def test_incompatible_unit_of_a_parameter_value(make_package, gain_in_m):

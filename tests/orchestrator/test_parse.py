@@ -93,6 +93,39 @@ def test_ssp_2_0_is_accepted_and_3_0_is_not(tmp_path):
         read_ssd(write(tmp_path, w.ssd(w.system("root", []), version="3.0")), "a.ssd")
 
 
+def test_the_types_ssp_2_0_adds_are_named_as_not_supported(tmp_path):
+    tail = "is a type of SSP 2.0 (for FMI 3.0), not supported: the types are those of SSP " \
+           "1.0 and FMI 2.0 (Real, Integer, Boolean, String, Enumeration)"
+    connector = w.component("g", R + "Gain.fmu", w.connector("y", "output", "Float64"))
+    parameter = w.component("g", R + "Gain.fmu", params=w.bindings(w.binding(
+        w.parameter_set(w.parameter("k", "Int32", 2)))))
+    text = w.ssd(w.system("root", [connector]), version="2.0")
+    with pytest.raises(SystemStructureError) as err:
+        read_ssd(write(tmp_path, text), "a.ssd")
+    assert err.value.problems == [f"a.ssd:{w.line_of(text, 'Float64')}: <ssc:Float64>: "
+                                  f"Float64 {tail}"]
+    text = w.ssd(w.system("root", [parameter]), version="2.0")  # inline: checked on its own
+    doc = read_ssd(write(tmp_path, text), "a.ssd")
+    assert doc.problems == [f"a.ssd:{w.line_of(text, 'Int32')}: <ssv:Int32>: Int32 {tail}"]
+
+
+@pytest.mark.parametrize("element,given", [
+    ("ParameterBinding", '<ssd:ParameterBinding source="p.csv" type="text/csv">'),
+    ("ParameterMapping", '<ssd:ParameterMapping source="m.csv" type="text/csv">'),
+])
+def test_a_binding_or_mapping_of_another_format_is_named_once(tmp_path, element, given):
+    binding = w.binding(source="p.csv", mapping_source="m.csv")
+    binding = binding.replace(given.replace(' type="text/csv"', ""), given)
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu",
+                                               params=w.bindings(binding))]))
+    doc = read_ssd(write(tmp_path, text), "a.ssd")
+    known = {"ParameterBinding": "application/x-ssp-parameter-set",
+             "ParameterMapping": "application/x-ssp-parameter-mapping"}[element]
+    kind = {"ParameterBinding": "binding", "ParameterMapping": "mapping"}[element]
+    assert doc.problems == [f"a.ssd:{w.line_of(text, given)} <{element}>: unsupported "
+                            f"parameter {kind} type 'text/csv' (only {known!r})"]
+
+
 def test_inline_parameter_set_is_schema_checked_at_its_line(make_package):
     bad = w.parameter_set(w.parameter("k", "Real", 1.0)).replace("<ssv:Real", "<ssv:Rea")
     text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu",

@@ -216,6 +216,36 @@ def test_nested_system_runs_like_the_flat_one(tmp_path, test_fmus):
     np.testing.assert_allclose(b["sub.g2.y"], 6.0 * 0.1 * np.arange(6), atol=1e-14)
 
 
+def test_connections_written_from_their_target_run_like_the_others(tmp_path, test_fmus):
+    # SSP 1.0, ssd:Connection: start and end do not give the direction of the data flow,
+    # the connector kinds do. Every connection of the nested system above, reversed.
+    src = w.component("src", "resources/Source.fmu", w.connector("y", "output"),
+                      params=w.bindings(w.binding(values=w.parameter_set(
+                          w.parameter("a", "Real", 1.0)))))
+    gain = w.component("g", "resources/Gain.fmu", w.connector("u", "input"),
+                       w.connector("y", "output"), params=w.bindings(w.binding(
+                           values=w.parameter_set(w.parameter("k", "Real", 3.0)))))
+    files = {"resources/Source.fmu": test_fmus["Source"], "resources/Gain.fmu": test_fmus["Gain"]}
+    results = []
+    for reverse in (False, True):
+        def link(a, b):
+            return w.connection(b, a) if reverse else w.connection(a, b)  # noqa: B023
+        sub = w.system("sub", [gain], [link("u", "g.u"), link("g.y", "y")],
+                       system_connectors=[w.connector("u", "input"),
+                                          w.connector("y", "output")])
+        after = w.component("h", "resources/Gain.fmu", w.connector("u", "input"),
+                            w.connector("y", "output"))
+        top = w.system("top", [src, sub, after], [link("src.y", "sub.u"), link("sub.y", "h.u")])
+        ssp = w.write_ssp(tmp_path / f"r{reverse}.ssp", {**files, "SystemStructure.ssd":
+                                                       w.ssd(top, stop=0.3)})
+        results.append(run(ssp, step_size=0.1, algorithm="gauss-seidel"))
+    forward, backward = results
+    assert backward.dtype.names == forward.dtype.names
+    for name in forward.dtype.names:
+        assert backward[name].tolist() == forward[name].tolist(), name
+    np.testing.assert_allclose(backward["sub.g.y"], 3.0 * 0.1 * np.arange(4), atol=1e-14)
+
+
 def test_release_gil_path_gives_the_same_result(tmp_path, test_fmus):
     ssp = integrator_chain(tmp_path, test_fmus)
     kept = run(ssp, step_size=0.1, algorithm="gauss-seidel")

@@ -111,6 +111,17 @@ def test_parameter_may_feed_an_input(make_package):
     assert [(str(c.start), str(c.end)) for c in config.connections] == [("a.k", "b.u")]
 
 
+def test_a_connection_to_a_parameter_is_named_as_not_supported(make_package):
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "Gain.fmu", w.connector("k", "parameter")),
+        w.component("b", R + "Gain.fmu", w.connector("k", "parameter"))],
+        [w.connection("a.k", "b.k")]))
+    assert problems_of(make_package, text) == [
+        at(text, '<ssd:Connection ', 'Connection') + ": b.k: connection from a.k to a "
+        "parameter: connections to parameters are not supported (give its value in a "
+        "ParameterBinding)"]
+
+
 def test_input_with_two_sources(make_package):
     text = w.ssd(w.system("root", [gain("fref"), gain("disturbance"), integrator("controller")], [
         w.connection("fref.y", "controller.u"),
