@@ -24,7 +24,10 @@ else 0 s; stop time = --stop-time, else the SSD stopTime, else an error; step si
 --step-size, else the SSD (a stepSize attribute in a DefaultExperiment annotation, or
 libcosim's osp:FixedStepAlgorithm baseStepSize), else the smallest DefaultExperiment
 stepSize of the FMUs, else an error. The run makes floor((stop - start)/h) steps of h,
-t_k = start + k*h from an integer counter."""
+t_k = start + k*h from an integer counter (none when stop - start < h: only the initial
+row). A start time other than 0 starts every FMU at that time from its initial state
+(its parameters and start values): it shifts the experiment's clock, it does not resume
+a run from its state at that time."""
 
 
 def _positive_float(text: str) -> float:
@@ -124,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     def package_args(sub: argparse.ArgumentParser) -> None:
         sub.add_argument("file", metavar="FILE",
-                         help="SSP package: a .ssp archive or an unpacked package folder")
+                         help="SSP package: a .ssp archive, an unpacked package folder, or "
+                              "one .ssd file (its folder is the package)")
         sub.add_argument("--ssd", metavar="NAME", default=None,
                          help="SSD file inside the package (default: SystemStructure.ssd)")
         add_override_arguments(sub)
@@ -133,7 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
         "run", help="simulate a package and write the results CSV",
         description="Validate, build, initialize and step the system; stream the recorded\n"
                     "variables to a CSV file (first column time in s, then\n"
-                    "<component>.<variable>).",
+                    "<component>.<variable>, each in its FMU variable's unit). The FMUs'\n"
+                    "warnings (a saturated sensor, a joint at its stop) are printed to\n"
+                    "stderr after the run, at most 20, and counted in its summary line.",
         epilog=EXPERIMENT_RULE, formatter_class=argparse.RawDescriptionHelpFormatter)
     package_args(run)
     run.add_argument("--start-time", metavar="T0", type=_float, default=None,
@@ -218,27 +224,50 @@ def _run(args: argparse.Namespace) -> int:
             bar.refresh()
     started = time.perf_counter()
     timing = {} if args.timing else None
+    log: list[str] = []
     try:
         with stop_on_signals():
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
                 output=args.output, record=args.record, in_memory=False, progress=progress,
-                jobs=args.jobs, placement=args.place, timing=timing, **overrides(args))
+                jobs=args.jobs, placement=args.place, timing=timing, log=log,
+                **overrides(args))
         if bar is not None:
             bar.close()
             bar = None
         if not args.quiet:
             processes = f", {args.jobs} processes" if args.jobs > 1 else ""
+            n = len(_fmu_warnings(log))
+            said = f", {n} FMU warning{'s' * (n != 1)}" if n else ""
             print(f"wrote {args.output} ({args.algorithm}{processes}, "
-                  f"{time.perf_counter() - started:.2f} s)", flush=True)
+                  f"{time.perf_counter() - started:.2f} s{said})", flush=True)
     finally:
         if bar is not None:
             bar.close()
+        _print_log(log)
         if timing:  # also after a failure: the steps up to it
             from orchestrator.parallel import format_timing
 
             print(format_timing(timing, args.jobs), file=sys.stderr)
     return 0
+
+
+#: FMU messages the CLI prints after a run; the rest are counted.
+MAX_PRINTED_MESSAGES = 20
+
+
+def _fmu_warnings(log: list[str]) -> list[str]:
+    return [line for line in log if line.startswith("[fmi2Warning]")]
+
+
+def _print_log(log: list[str]) -> None:
+    """The FMUs' warnings of a run, to stderr (errors are in the run's error message)."""
+    warnings_ = _fmu_warnings(log)
+    for line in warnings_[:MAX_PRINTED_MESSAGES]:
+        print(f"orchestrator run: {line}", file=sys.stderr)
+    if len(warnings_) > MAX_PRINTED_MESSAGES:
+        print(f"orchestrator run: ... and {len(warnings_) - MAX_PRINTED_MESSAGES} more FMU "
+              f"warnings", file=sys.stderr)
 
 
 @contextlib.contextmanager

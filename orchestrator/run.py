@@ -101,7 +101,8 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                     loop: str = "error", record: Sequence[str] | None = None,
                     output: str | Path | None = None, in_memory: bool = True,
                     progress: Callable[[int, int], None] | None = None,
-                    tolerance: float = 1e-10, timing: dict | None = None) -> np.ndarray | None:
+                    tolerance: float = 1e-10, timing: dict | None = None,
+                    log: list[str] | None = None) -> np.ndarray | None:
     """Run already instantiated slaves; terminate and free them all in any case.
 
     Parameters
@@ -126,6 +127,8 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         Relative tolerance of fixed-point iterations.
     timing : dict, optional
         Filled with where the stepping time went (see :func:`run`).
+    log : list, optional
+        Extended with the FMUs' messages above fmi2OK (see :func:`run`).
 
     Returns
     -------
@@ -171,6 +174,8 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         try:
             for observer in observers:
                 observer.finish()
+            if log is not None:
+                log.extend(fmu_messages(slaves))
         finally:
             if master is not None:
                 master.close()
@@ -183,6 +188,23 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
     return memory.result() if memory is not None else None
 
 
+#: The log lines :func:`fmu_messages` leaves out (as :func:`orchestrator.build._log_message`
+#: writes them: ``[status] instance: text``).
+_QUIET = ("[fmi2OK]", "[fmi2Pending]")
+
+
+def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
+    """Every slave's kept log lines of status fmi2Warning and above, component by
+    component (the last :data:`orchestrator.build.MAX_LOG_MESSAGES` of each)."""
+    lines = []
+    for slave in slaves.values():
+        try:
+            lines.extend(m for m in slave.messages if not m.startswith(_QUIET))
+        except Exception:  # noqa: BLE001 - a dead worker's messages are in the error
+            pass
+    return lines
+
+
 def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None,
         step_size: float | None = None, algorithm: str = "jacobi",
         output: str | Path | None = None, record: Sequence[str] | None = None, *,
@@ -192,7 +214,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         parameter_sets: Sequence[str | Path] = (),
         parameters: Mapping[str, object] | None = None, jobs: int = 1,
         placement: Mapping[str, int] | None = None,
-        timing: dict | None = None) -> np.ndarray | None:
+        timing: dict | None = None, log: list[str] | None = None) -> np.ndarray | None:
     """Load, validate, build and run an SSP package.
 
     Parameters
@@ -238,6 +260,12 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         ``steps``: the steps done; ``process``: where each component ran. A timer around
         every call costs some 0.2 us each.
         :func:`orchestrator.parallel.format_timing` prints it.
+    log : list, optional
+        Extended, also when the run fails, with the FMUs' log messages of status
+        fmi2Warning and above (``"[fmi2Warning] contact: BeamContact: JR3 reading ..."``),
+        component by component: what a run that ends normally has to say, such as a
+        saturated sensor or a joint at its stop. Messages come only from FMUs
+        instantiated with logging on (``logging_on``).
 
     Returns
     -------
@@ -274,7 +302,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,
-                               progress=progress, tolerance=tolerance, timing=timing)
+                               progress=progress, tolerance=tolerance, timing=timing,
+                               log=log)
     finally:
         if pool is not None:
             pool.retire(lease)  # kept for a next run, or closed (done when it ran)

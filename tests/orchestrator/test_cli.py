@@ -72,6 +72,23 @@ def test_failing_fmu_exit_one_names_it_and_keeps_rows(tmp_path, test_fmus, capsy
     assert read_csv(out)["time"][-1] == pytest.approx(0.5)
 
 
+def test_run_prints_the_fmus_warnings_and_counts_them(tmp_path, test_fmus, capsys,
+                                                       monkeypatch):
+    monkeypatch.setattr("orchestrator.cli.MAX_PRINTED_MESSAGES", 3)
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.45), ("mode", "Integer", 3)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    out = tmp_path / "w.csv"
+    assert main(["run", str(ssp), "--step-size", "0.1", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "5 FMU warnings)" in captured.out  # the steps at 0.5 ... 0.9 s
+    assert captured.err.splitlines() == [
+        "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.5 s (logStatusWarning)",
+        "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.6 s (logStatusWarning)",
+        "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.7 s (logStatusWarning)",
+        "orchestrator run: ... and 2 more FMU warnings"]
+
+
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
     comps = [("g", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [])

@@ -125,6 +125,19 @@ def test_fmu_failure_at_half_a_second(tmp_path, test_fmus, monkeypatch, mode):
         assert build.live_instance_count() == 0  # f is abandoned, not counted as leaked
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_fmus_warnings_of_a_run_that_ends_normally_are_returned(tmp_path, test_fmus, jobs):
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.25), ("mode", "Integer", 3)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    log: list[str] = []
+    result = run(ssp, step_size=0.1, log=log, jobs=jobs, placement={"f": jobs - 1})
+    assert result["time"][-1] == pytest.approx(1.0)
+    # The steps starting at 0.3 ... 0.9 s warn; 0.3 s is the first at or after 0.25 s.
+    assert log == [f"[fmi2Warning] f: Fail: warning at t = {t:g} s (logStatusWarning)"
+                   for t in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)]
+
+
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
     comps = [("a", "Gain", [IN, OUT], []), ("b", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [("a.y", "b.u"), ("b.y", "a.u")])

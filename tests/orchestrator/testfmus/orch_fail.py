@@ -4,7 +4,8 @@
 as ``fmi2Discard``); ``mode`` 1: ``do_step`` raises ``RuntimeError`` (reported as
 ``fmi2Fatal``); ``mode`` 2: the process aborts (SIGABRT, as a crash in an FMU's native
 code would end it: only for worker processes). The step starting at ``t`` fails when
-``t >= fail_time``.
+``t >= fail_time``. ``mode`` 3: no step fails; each from ``fail_time`` on logs an
+fmi2Warning instead.
 """
 
 import os
@@ -33,6 +34,9 @@ class Fail(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if current_time >= self.fail_time - 1e-12:
+            if self.mode == 3:
+                self.log(f"Fail: warning at t = {current_time:g} s", Fmi2Status.warning)
+                return True
             message = f"Fail: deliberate failure at t = {current_time:g} s"
             if self.mode == 1:
                 raise RuntimeError(message)
