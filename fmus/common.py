@@ -655,8 +655,16 @@ class CoopSlave(Fmi2Slave):
     def _refresh(self) -> None:
         if self._dirty:
             if not self.initialized:
-                # Initialization mode: outputs follow the parameters set so far.
-                self.initialize()
+                # Initialization mode: outputs follow the parameters set so far. Invalid
+                # ones leave the outputs as they are: fmi2ExitInitializationMode checks
+                # them again and fails naming the parameter (a master reads outputs in
+                # initialization mode, where the error would otherwise surface from
+                # fmi2GetReal, as fmi2Fatal and without the parameter's name).
+                try:
+                    self.check_parameters()
+                    self.initialize()
+                except InvalidParameterError:
+                    return
             self.evaluate()
             self._dirty = False
 

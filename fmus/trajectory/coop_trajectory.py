@@ -7,6 +7,7 @@ Equations and variables: ``fmus/trajectory/README.md``. Table format and reader:
 from __future__ import annotations
 
 import bisect
+import os
 from pathlib import Path
 
 import numpy as np
@@ -64,8 +65,10 @@ class Trajectory(CoopSlave):
 
         path = self.table_path()
         if not path.is_file():
+            where = "" if path.is_absolute() else \
+                f" (a relative path is taken from the working directory, {os.getcwd()!r})"
             raise InvalidParameterError(
-                f"Trajectory: parameter table_file: file {str(path)!r} does not exist")
+                f"Trajectory: parameter table_file: file {str(path)!r} does not exist{where}")
         try:
             time, q6, q_nom, qd_nom = load_table(path)
         except (RoboticsError, OSError, ValueError) as exc:

@@ -257,6 +257,31 @@ def test_bad_time_constant_fails_initialization_naming_it(open_fmu, model, value
     assert any(text in m for _, m in fmu.messages)
 
 
+@pytest.mark.parametrize(("model", "values", "text"), [
+    ("DirectForce", {"Ti[4]": 0.0}, "DirectForce: parameter Ti[4] = 0.0 must be a positive"),
+    ("Admittance", {"D[1]": -5.0}, "Admittance: parameter D[1] = -5.0 must be"),
+    ("Signals", {"kind[3]": "pulsee"}, "Signals: parameter kind[3] = 'pulsee' is not one of"),
+    ("Trajectory", {"table_file": "no_such_table.csv"},
+     "Trajectory: parameter table_file: file 'no_such_table.csv' does not exist (a relative "
+     "path is taken from the working directory"),
+    ("IRB6", {"T[5]": -1.0}, "T[5] = -1.0 s must be positive"),
+])
+def test_outputs_read_in_initialization_mode_leave_a_bad_parameter_to_exit(open_fmu, model,
+                                                                          values, text):
+    # A master reads the outputs in initialization mode (initial values, the
+    # feedthrough's propagation): an invalid parameter must not make that read fail,
+    # unnamed, but fmi2ExitInitializationMode, naming it (as without the read, above).
+    fmu = open_fmu(model)
+    fmu.fmu.setupExperiment(startTime=0.0)
+    fmu.fmu.enterInitializationMode()
+    fmu.set(values)
+    fmu.get(*fmu.outputs())
+    with pytest.raises(FMICallException) as info:
+        fmu.fmu.exitInitializationMode()
+    assert info.value.status == 4
+    assert any(text in m for _, m in fmu.messages), fmu.messages
+
+
 def test_unknown_trajectory_file_fails_initialization_naming_it(open_fmu, tmp_path):
     missing = tmp_path / "no_such_table.csv"
     fmu = open_fmu("Trajectory")
