@@ -244,7 +244,7 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-        _print_log(log)
+        print_fmu_warnings(log)
         if timing:  # also after a failure: the steps up to it
             from orchestrator.parallel import format_timing
 
@@ -260,14 +260,16 @@ def _fmu_warnings(log: list[str]) -> list[str]:
     return [line for line in log if line.startswith("[fmi2Warning]")]
 
 
-def _print_log(log: list[str]) -> None:
-    """The FMUs' warnings of a run, to stderr (errors are in the run's error message)."""
+def print_fmu_warnings(log: list[str], who: str = "orchestrator run") -> None:
+    """The FMUs' warnings of a run (``run(..., log=...)``), to stderr, each line after
+    ``who:``; at most :data:`MAX_PRINTED_MESSAGES`, the others counted (errors are in the
+    run's error message)."""
     warnings_ = _fmu_warnings(log)
     for line in warnings_[:MAX_PRINTED_MESSAGES]:
-        print(f"orchestrator run: {line}", file=sys.stderr)
+        print(f"{who}: {line}", file=sys.stderr)
     if len(warnings_) > MAX_PRINTED_MESSAGES:
-        print(f"orchestrator run: ... and {len(warnings_) - MAX_PRINTED_MESSAGES} more FMU "
-              f"warnings", file=sys.stderr)
+        print(f"{who}: ... and {len(warnings_) - MAX_PRINTED_MESSAGES} more FMU warnings",
+              file=sys.stderr)
 
 
 @contextlib.contextmanager

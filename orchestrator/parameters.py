@@ -161,6 +161,16 @@ def _mapped(t: ValueMap, var: ModelVariable, value: Value, before: bool) -> Valu
     return result
 
 
+def _did_you_mean(flat: Flat, name: str) -> str:
+    """A hint for an override's ``name`` that matches nothing at the top level but is a
+    variable of some components (a component-relative name, as in a component's .ssv)."""
+    owners = [c.name for c in flat.components.values() if name in c.variables]
+    if not owners:
+        return ""
+    shown = " or ".join(f"{o}.{name}" for o in owners[:3])
+    return f" (names are relative to the top-level system: {shown}?)"
+
+
 #: The reason :func:`_targets` gives for a name that matches nothing (the identical object).
 _NO_MATCH = "no element or system connector of that name"
 
@@ -281,7 +291,11 @@ def _coerce(target: str, value: object) -> tuple[str, Value]:
         try:
             number = float(value)
         except (TypeError, ValueError):
-            raise ValueError(f"{value!r} is not a number (Real variable)") from None
+            hint = ""
+            if text and len(text.split()) == 2:  # "0.7 N.s/mm": a number and a unit
+                hint = ("; a value given here is in the variable's unit, one with its own "
+                        "unit goes in an .ssv file (<ssv:Real value=... unit=...>)")
+            raise ValueError(f"{value!r} is not a number (Real variable){hint}") from None
         if not math.isfinite(number):
             raise ValueError(f"{value!r} is not a finite number")
         return target, number
@@ -346,7 +360,8 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
             if isinstance(targets, str):
                 scope = ".".join(path) or element.name
                 if depth < 0:  # an override: names are the user's, not a binding's
-                    problems.append(f"{where}: {name!r}: {targets} in system {scope!r}")
+                    problems.append(f"{where}: {name!r}: {targets} in system {scope!r}"
+                                    f"{_did_you_mean(flat, name)}")
                 elif targets is _NO_MATCH:
                     flat.warnings.append(f"{where}: parameter {name!r} bound at {scope!r} "
                                          f"matches no element or system connector: the "
@@ -362,8 +377,11 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                 label = f"{comp.name}.{var_name}"
                 if var is None:
                     if depth < 0:
+                        elements = [v for v in comp.variables if v.startswith(var_name + "[")]
+                        hint = (f" (it has {elements[0]} ... {elements[-1]})" if elements
+                                else "")
                         problems.append(f"{where}: {comp.name} ({comp.definition.source}) "
-                                        f"has no variable {var_name!r}")
+                                        f"has no variable {var_name!r}{hint}")
                     else:
                         flat.warnings.append(f"{where}: {label}: {comp.definition.source!r} "
                                              f"has no variable {var_name!r}: the binding "

@@ -21,6 +21,7 @@ from pathlib import Path
 from orchestrator.cli import add_override_arguments, stop_on_signals
 from orchestrator.cli import overrides as override_kwargs
 from orchestrator.errors import Interrupted, SspError
+from robotics.errors import RoboticsError
 from scenarios import experiments as ex
 from scenarios import sspfiles
 from scenarios.plots import plot_run
@@ -29,19 +30,25 @@ from scenarios.summary import twins, write_summary
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
             algorithm: str = "jacobi", overrides: dict | None = None, jobs: int = 1,
-            ref_twin=None):
+            ref_twin=None, stop_time: float | None = None):
     """Run one experiment through the orchestrator; write its CSV and plot. Returns the result.
 
     ``overrides``: ``parameter_sets`` and ``parameters`` of :func:`orchestrator.run.run`;
     ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`;
     ``ref_twin``: the result of the same run with F_ref = 0, for the plot's panels of the
-    response to the reference."""
+    response to the reference. The FMUs' warnings are printed after the run (stderr)."""
+    from orchestrator.cli import print_fmu_warnings
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
     t0 = time.perf_counter()
-    result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size, algorithm=algorithm,
-                 jobs=jobs, placement=ex.placement(jobs, exp.scheme), **(overrides or {}))
+    log: list[str] = []
+    try:
+        result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size,
+                     stop_time=stop_time, algorithm=algorithm, jobs=jobs,
+                     placement=ex.placement(jobs, exp.scheme), log=log, **(overrides or {}))
+    finally:
+        print_fmu_warnings(log, exp.name)
     wall = time.perf_counter() - t0
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
     plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse, ref_twin)
@@ -64,6 +71,14 @@ def main(argv: list[str] | None = None) -> int:
                     help="output folder (default: results; build/ssp for `pack`)")
     ap.add_argument("--step-size", type=float, default=None,
                     help=f"communication step in s (default: the SSD's, {ex.STEP_SIZE})")
+    ap.add_argument("--stop-time", type=float, default=None,
+                    help=f"stop time in s (default: the SSD's, {ex.STOP_TIME}); for a "
+                         "trajectory that lasts longer")
+    ap.add_argument("--trajectory", type=Path, default=None, metavar="CSV",
+                    help="another trajectory table (written by `python -m robotics."
+                         "trajectory`): sets trajectory.table_file and both robots' "
+                         "initial joints irb6.q0, irb2000.q0 to its first row (a --set of "
+                         "one of them wins)"),
     ap.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                     help="master algorithm (default: jacobi)")
     ap.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
@@ -80,17 +95,36 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--jobs {args.jobs} needs --algorithm jacobi")
     overrides = override_kwargs(args)
     try:
+        if args.trajectory is not None:
+            overrides["parameters"] = {**trajectory_parameters(args.trajectory),
+                                       **overrides["parameters"]}
         with stop_on_signals():
             return _command(args, overrides)
     except Interrupted as exc:
         print(f"interrupted: {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.reason, signal.SIGINT))
-    except KeyError as exc:  # str() of a KeyError quotes its message
+    except KeyError as exc:  # an unknown experiment name; str() of a KeyError quotes it
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return 2
-    except (SspError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    except (SspError, OSError, RoboticsError) as exc:  # as the orchestrator: status 1
+        which = getattr(exc, "experiment", None)
+        print(f"error: {f'experiment {which}: ' if which else ''}{exc}", file=sys.stderr)
+        return 1
+
+
+def trajectory_parameters(table: Path) -> dict[str, object]:
+    """``--set`` values that run a trajectory table: its path, and the first row's joints
+    as the robots' initial joints (else the robots start at the default table's first
+    row and jump to the new one's at the first step)."""
+    from robotics.trajectory import load_table
+
+    if not table.is_file():
+        raise FileNotFoundError(f"--trajectory: {table}: no such file")
+    _, q6, q_nom, _ = load_table(table)
+    values: dict[str, object] = {"trajectory.table_file": str(table.resolve())}
+    values.update({f"irb6.q0[{i + 1}]": float(v) for i, v in enumerate(q6[0])})
+    values.update({f"irb2000.q0[{i + 1}]": float(v) for i, v in enumerate(q_nom[0])})
+    return values
 
 
 def _check_overrides(ssp: Path, chosen: list, overrides: dict) -> None:
@@ -118,7 +152,8 @@ def _command(args, overrides: dict) -> int:
         print(f"wrote {sspfiles.pack(args.fmus, out)}")
         return 0
     if not args.ssp.is_file():
-        print(f"error: {args.ssp} does not exist: run `make build` first", file=sys.stderr)
+        print(f"error: {args.ssp} does not exist (relative to the working directory): run "
+              f"`make build` first, or give --ssp", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     if args.command == "demo":
@@ -143,12 +178,20 @@ def _command(args, overrides: dict) -> int:
             return 2
         chosen = [ex.experiment(n) for n in args.names]
     _check_overrides(args.ssp, chosen, overrides)
+    # The F_ref = 0 twins first (the plots of the runs with a reference need them); the
+    # figure order otherwise.
+    needed = {t.name for t in (twins(e)[1] for e in chosen) if t is not None}
     results: dict[str, object] = {}
-    for e in chosen:  # in figure order: the F_ref = 0 twins come first
+    for e in sorted(chosen, key=lambda e: e.name not in needed):
         twin = twins(e)[1]
-        results[e.name] = run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
-                                  overrides, args.jobs,
-                                  results.get(twin.name) if twin is not None else None)
+        try:
+            results[e.name] = run_one(args.ssp, e, args.out, args.step_size, args.algorithm,
+                                      overrides, args.jobs,
+                                      results.get(twin.name) if twin is not None else None,
+                                      args.stop_time)
+        except SspError as exc:
+            exc.experiment = e.name  # for main's message
+            raise
     if args.command == "all":
         print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
     return 0

@@ -68,7 +68,7 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     last.legend(loc="upper right", fontsize=8, ncol=4)
     subtitle = "contact wrench of the beam on the gripper, contact frame"
     if ref_twin is not None:
-        subtitle += "; response to F_ref: this run minus the same run with F_ref = 0"
+        subtitle += ";\nresponse to F_ref: this run minus the same run with F_ref = 0"
     fig.suptitle(f"{title}\n{subtitle}", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -134,6 +134,18 @@ def test_every_bad_override_is_named_before_anything_is_instantiated(tmp_path, t
     assert build.live_instance_count() == 0
 
 
+def test_the_likely_slips_get_a_hint(tmp_path, test_fmus, c_fmu):
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp, parameters={"gain": 2.0, "t.gain": "2 mm"})
+    text = str(caught.value)
+    # A component-relative name (as in a component's own .ssv), a value with a unit.
+    assert ("override gain=2.0: 'gain': no element or system connector of that name in "
+            "system 'top' (names are relative to the top-level system: t.gain?)") in text
+    assert ("t.gain: '2 mm' is not a number (Real variable); a value given here is in the "
+            "variable's unit, one with its own unit goes in an .ssv file") in text
+
+
 @pytest.mark.parametrize("value,problem", [
     (2 ** 31, "2147483648 is outside the range of a 32-bit fmi2Integer"),
     ("-2147483649", "-2147483649 is outside the range of a 32-bit fmi2Integer"),

@@ -1,0 +1,65 @@
+"""``python -m scenarios``: what a user extending the study runs (order, trajectory, errors)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator.record import read_csv
+from robotics.trajectory import DEFAULT_TABLE, load_table
+from scenarios import plots
+from scenarios.__main__ import main, trajectory_parameters
+
+
+def test_a_run_with_f_ref_gets_its_response_panels_whatever_the_order(ssp_package, tmp_path,
+                                                                      monkeypatch):
+    panels = {}
+    plot_run = plots.plot_run
+
+    def counting(result, title, path, pulse=None, ref_twin=None):
+        panels[path.stem] = ref_twin is not None
+        return plot_run(result, title, path, pulse, ref_twin)
+    monkeypatch.setattr("scenarios.__main__.plot_run", counting)
+    # The run with F_ref named before its F_ref = 0 twin: the twin runs first.
+    assert main(["run", "direct_force_fref_const", "direct_force_fref0", "--ssp",
+                 str(ssp_package), "--out", str(tmp_path), "--stop-time", "0.2"]) == 0
+    assert panels == {"direct_force_fref0": False, "direct_force_fref_const": True}
+    assert read_csv(tmp_path / "direct_force_fref0.csv")["time"][-1] == pytest.approx(0.2)
+
+
+def test_trajectory_sets_the_table_and_both_robots_initial_joints(tmp_path):
+    table = tmp_path / "t.csv"
+    default = load_table()
+    table.write_bytes(DEFAULT_TABLE.read_bytes())
+    values = trajectory_parameters(table)
+    assert values["trajectory.table_file"] == str(table.resolve())
+    assert [values[f"irb6.q0[{i}]"] for i in range(1, 6)] == default[1][0].tolist()
+    assert [values[f"irb2000.q0[{i}]"] for i in range(1, 7)] == default[2][0].tolist()
+    assert len(values) == 12
+
+
+def test_another_trajectory_runs_from_its_own_first_row(ssp_package, tmp_path):
+    # The default table shifted by 0.05 rad on the IRB 6's first joint: without q0 from
+    # its first row the robots would start at the default pose and jump at once.
+    time, q6, q_nom, qd_nom = load_table()
+    q6 = q6.copy()
+    q6[:, 0] += 0.05
+    header = (["time"] + [f"q6_ref[{i}]" for i in range(1, 6)]
+              + [f"q_nom[{i}]" for i in range(1, 7)] + [f"qd_nom[{i}]" for i in range(1, 7)])
+    rows = np.column_stack([time, q6, q_nom, qd_nom])
+    table = tmp_path / "shifted.csv"
+    np.savetxt(table, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(tmp_path),
+                 "--trajectory", str(table), "--stop-time", "0.05"]) == 0
+    result = read_csv(tmp_path / "position_fref0.csv")
+    assert result["irb6.q[1]"][0] == q6[0, 0]
+
+
+def test_an_error_names_the_experiment_and_exits_one(ssp_package, tmp_path, capsys):
+    code = main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(tmp_path),
+                 "--set", "trajectory.table_file=no_such.csv", "--stop-time", "0.05"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.startswith("error: experiment position_fref0: component 'trajectory': "
+                          "fmi2ExitInitializationMode"), err
+    assert "no_such.csv' does not exist" in err
