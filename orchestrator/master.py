@@ -76,7 +76,17 @@ from orchestrator.transfer import GatherSpec, gather_call, sequence
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 #: Order of the phases of a Jacobi step, for reporting the first failure of a step.
-_PHASES = {"fmi2Set*": 0, "fmi2DoStep": 1, "fmi2Get*": 2}
+_PHASES = {"fmi2Set": 0, "fmi2DoStep": 1, "fmi2Get": 2}
+
+
+def _phase(function: str) -> int:
+    """Of ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal/Integer`` ...: 0, 1 or 2."""
+    return _PHASES[function[:10] if function.startswith("fmi2DoStep") else function[:7]]
+
+
+def _call_name(prefix: str, kinds) -> str:
+    """``fmi2SetReal`` for one type, ``fmi2SetReal/Integer`` for the calls of several."""
+    return prefix + "/".join(kinds) if kinds else prefix + "*"
 LOOP_MODES = ("error", "iterate")
 TYPES = ("Real", "Integer", "Boolean")
 
@@ -236,6 +246,9 @@ class _Port:
     getter_b: Callable[[], int] | None = None
     get_calls_b: list[Callable[[], int]] = field(default_factory=list)
     remote_gathers: tuple[list[int], list[int]] = field(default_factory=lambda: ([], []))
+    #: The FMI functions of ``setter`` and ``getter``, for messages (``fmi2SetReal``).
+    set_name: str = "fmi2Set*"
+    get_name: str = "fmi2Get*"
 
 
 class _ParallelStep(NamedTuple):
@@ -468,13 +481,16 @@ class Master:
                         kind, value_vrs, self._values_b[kind][slots[0]:slots[-1] + 1]))
             port = _Port(name, sequence(gathers), _chain(setters), slave.stepper(),
                          _chain(getters), input_views, setters, getters,
-                         sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers)
+                         sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers,
+                         _call_name("fmi2Set", list(self._feeds[name])),
+                         _call_name("fmi2Get", list(self._reads[name])))
             self._ports[name] = port
             for gather in (port.gather, port.gather_b):
                 if gather is not None:
                     self._gather_names[id(gather)] = name
-            for call, function in ((port.setter, "fmi2Set*"), (port.stepper, "fmi2DoStep"),
-                                   (port.getter, "fmi2Get*"), (port.getter_b, "fmi2Get*")):
+            for call, function in ((port.setter, port.set_name), (port.stepper, "fmi2DoStep"),
+                                   (port.getter, port.get_name),
+                                   (port.getter_b, port.get_name)):
                 if call is not None:
                     self._names[id(call)] = (name, function)
         self._record_plan()
@@ -502,22 +518,34 @@ class Master:
 
     # -- helpers ------------------------------------------------------------------------
 
+    def _when(self, component: str, function: str, time: float) -> str:
+        """When a call failed: ``in the step from t = ... s`` (an FMU's own message may
+        name the step's end), else ``at t = ... s``, marked during initialization."""
+        if function == "fmi2DoStep":
+            return f"in the step from t = {time:.12g} s"
+        when = f"at t = {time:.12g} s"
+        if self._state.get(component) in ("instantiated", "initialization"):
+            return f"{when} (initialization)"
+        return when
+
     def _fail(self, component: str, function: str, status: int, time: float) -> None:
+        when = self._when(component, function, time)
         if status >= FMI2_FATAL:
             self._state[component] = "fatal"
         else:
             self._state[component] = "failed"
         slave = self.slaves[component]
         raise SimulationError(f"component {component!r}: {function} returned "
-                              f"{status_name(status)} at t = {time:.12g} s",
+                              f"{status_name(status)} {when}",
                               component=component, time=time, log=list(slave.messages))
 
     def _raised(self, component: str, function: str, exc: BaseException, time: float) -> None:
+        when = self._when(component, function, time)
         self._state[component] = "failed"
         slave = self.slaves[component]
         type_name = getattr(exc, "type_name", type(exc).__name__)  # WorkerError: its own
         raise SimulationError(f"component {component!r}: {function} raised "
-                              f"{type_name}: {exc} at t = {time:.12g} s",
+                              f"{type_name}: {exc} {when}",
                               component=component, time=time,
                               log=list(slave.messages)) from exc
 
@@ -580,7 +608,7 @@ class Master:
             self._state[name] = "initialization"
         for port in self._ports.values():
             if port.getter is not None:
-                self._check(port.name, "fmi2Get*", port.getter, time=t)
+                self._check(port.name, port.get_name, port.getter, time=t)
         order = [self._ports[n] for group in self.groups for n in group]
         for _ in range(self.max_iterations):
             change = 0.0
@@ -600,16 +628,16 @@ class Master:
             self._state[name] = "initialized"
         for port in self._ports.values():
             if port.getter is not None:
-                self._check(port.name, "fmi2Get*", port.getter, time=t)
+                self._check(port.name, port.get_name, port.getter, time=t)
 
     def _transfer(self, port: _Port, t: float) -> None:
         """Gather, set the inputs and read the outputs of one component (no step)."""
         if port.gather is not None:
             port.gather()
         if port.setter is not None:
-            self._check(port.name, "fmi2Set*", port.setter, time=t)
+            self._check(port.name, port.set_name, port.setter, time=t)
         if port.getter is not None:
-            self._check(port.name, "fmi2Get*", port.getter, time=t)
+            self._check(port.name, port.get_name, port.getter, time=t)
 
     # -- stepping -----------------------------------------------------------------------
 
@@ -620,10 +648,10 @@ class Master:
             if port.gather is not None:
                 port.gather()
             if port.setter is not None:
-                self._check(port.name, "fmi2Set*", port.setter, time=t)
+                self._check(port.name, port.set_name, port.setter, time=t)
             self._check(port.name, "fmi2DoStep", port.stepper, t, h, 1, time=t)
             if port.getter is not None:
-                self._check(port.name, "fmi2Get*", port.getter, time=t)
+                self._check(port.name, port.get_name, port.getter, time=t)
         for _ in range(self.max_iterations):
             change = 0.0
             for port in ports:
@@ -683,9 +711,11 @@ class Master:
                     [p.stepper.handle for p in mine],
                     [c.handle for p in mine for c in p.get_calls_b],
                     [c.handle for p in mine for c in p.get_calls])
-            names = ([(p.name, "fmi2Set*") for p in mine for _ in p.set_calls]
+            names = ([(p.name, f"fmi2Set{kind}") for p in mine
+                      for kind, _ in zip(self._feeds[p.name], p.set_calls, strict=True)]
                      + [(p.name, "fmi2DoStep") for p in mine]
-                     + [(p.name, "fmi2Get*") for p in mine for _ in p.get_calls])
+                     + [(p.name, f"fmi2Get{kind}") for p in mine
+                        for kind, _ in zip(self._reads[p.name], p.get_calls, strict=True)])
             self._workers.append((worker, plan, names))
         self._time_calls()
 
@@ -916,7 +946,7 @@ class Master:
                  h: float) -> tuple:
         """A failure sortable in the sequential step's order: phase (set, step, get),
         then component order; a get's status is at ``t + h``."""
-        phase = _PHASES[function]
+        phase = _phase(function)
         late = phase == 2 and kind == "status"  # as _run_jacobi: a raise is reported at t
         # Marked at once (an fmi2Fatal instance is never freed), whatever ends the run.
         self._state[component] = ("fatal" if kind == "status" and what == FMI2_FATAL
@@ -1032,14 +1062,14 @@ class Master:
                     if setter is not None:
                         status = setter()
                         if status > 1:
-                            self._fail(name, "fmi2Set*", status, t)
+                            self._fail(name, self._ports[name].set_name, status, t)
                     status = stepper(t, h, 1)
                     if status > 1:
                         self._fail(name, "fmi2DoStep", status, t)
                     if getter is not None:
                         status = getter()
                         if status > 1:
-                            self._fail(name, "fmi2Get*", status, t + h)
+                            self._fail(name, self._ports[name].get_name, status, t + h)
                 stage = None
                 row = fill(t0 + (k + 1) * h)
                 for f in observe:

@@ -77,6 +77,7 @@ class MemoryObserver:
 #: is also the in-process formatter (the same function object code), so both writers give
 #: the same text.
 WRITER_SOURCE = """
+import os
 import sys
 
 
@@ -86,17 +87,46 @@ def format_rows(values, width):
                     for i in range(0, len(values), width)])
 
 
+def cut_back(path, size):
+    # After a failed write: the file back to its last complete row (best effort).
+    try:
+        os.truncate(path, size)
+    except OSError:
+        pass
+
+
+def failure(exc, rows, last):
+    at = "" if last is None else f", the last at t = {last!r} s"
+    return (f"{exc.strerror or exc} after {rows} rows{at} (the file ends with the last "
+            "complete row)")
+
+
 def serve(path, width, block):
     row_bytes = 8 * width
     source = sys.stdin.buffer
-    with open(path, "a", encoding="utf-8", newline="") as out:
+    rows, last = 0, None
+    out = open(path, "a", encoding="utf-8", newline="")
+    good = out.buffer.tell()
+    try:
         while True:
             data = source.read(row_bytes * block)
             if not data:
                 break
-            whole = len(data) - len(data) % row_bytes
-            out.write(format_rows(memoryview(data)[:whole].cast("d").tolist(), width))
+            values = memoryview(data)[:len(data) - len(data) % row_bytes].cast("d").tolist()
+            out.write(format_rows(values, width))
             out.flush()
+            good = out.buffer.tell()
+            rows += len(values) // width
+            last = values[-width] if values else last
+        out.close()
+    except OSError as exc:  # a full disk, a file size limit
+        try:
+            out.close()
+        except OSError:
+            pass
+        cut_back(path, good)
+        sys.stderr.write(failure(exc, rows, last) + "\\n")
+        sys.exit(1)
 
 
 if __name__ == "__main__":
@@ -111,6 +141,7 @@ _WRITER: dict = {"__name__": "orchestrator_csv_writer"}
 exec(compile(WRITER_SOURCE, "<orchestrator.record.WRITER_SOURCE>", "exec"), _WRITER)
 #: ``format_rows(values, width)``: CSV lines of a flat list of floats, ``width`` per row.
 format_rows = _WRITER["format_rows"]
+_cut_back, _failure = _WRITER["cut_back"], _WRITER["failure"]
 #: ``writer="auto"`` uses a writer process from this many values (rows x columns) on:
 #: below it the ~20 ms start of a process costs more than formatting in-process.
 PROCESS_MIN_VALUES = 100_000
@@ -123,7 +154,10 @@ class CsvObserver:
     Parameters
     ----------
     path : str or Path
-        File to write (replaced).
+        File to write. It is replaced when the first row arrives (the master's
+        initialization succeeded): a run that fails before leaves an existing file as
+        it was. After a failed write (a full disk) the file ends with its last complete
+        row.
     block : int
         Rows buffered before each block is handed on (written and flushed in-process,
         or sent to the writer process).
@@ -153,24 +187,42 @@ class CsvObserver:
         self._count = 0
         self._width = 1
         self.rows_written = 0
+        self._columns: Sequence[str] = ()
+        self._n_rows = 0
+        self._begun = False
+        self._created = False
+        self._good = 0  # bytes of the file up to its last complete row
+        self._last_time: float | None = None
 
     def start(self, columns: Sequence[str], n_rows: int) -> None:
-        """Open the file, write the header, start the writer process if one is used."""
+        """Check that the file can be written (without replacing it yet)."""
+        existed = self.path.exists()
+        try:
+            open(self.path, "a", encoding="utf-8").close()
+        except OSError as exc:
+            raise SspError(f"cannot write the results file {self.path}: {exc.strerror}") from exc
+        self._created = not existed
+        self._columns, self._n_rows = list(columns), n_rows
+        self._width = len(columns)
+        self._buffer = np.empty((min(self.block, max(n_rows, 1)), self._width))
+        self._count = 0
+
+    def _begin(self) -> None:
+        """Replace the file by the header; start the writer process if one is used."""
+        self._begun = True
         try:
             self._file = open(self.path, "w", encoding="utf-8", newline="")  # noqa: SIM115
         except OSError as exc:
             raise SspError(f"cannot write the results file {self.path}: {exc.strerror}") from exc
         try:
-            self._file.write(",".join(_csv_field(c) for c in columns) + "\n")
+            self._file.write(",".join(_csv_field(c) for c in self._columns) + "\n")
             self._file.flush()
+            self._good = self._file.buffer.tell()
         except OSError as exc:
             self._abandon_file()
             raise SspError(f"writing the results file {self.path} failed: "
                            f"{exc.strerror or exc}") from None
-        self._width = len(columns)
-        self._buffer = np.empty((min(self.block, max(n_rows, 1)), self._width))
-        self._count = 0
-        if self._use_process(n_rows):
+        if self._use_process(self._n_rows):
             self._file.close()
             self._file = None
             try:
@@ -192,6 +244,8 @@ class CsvObserver:
 
     def observe(self, row: np.ndarray) -> None:
         """Buffer one row; hand the block on when full."""
+        if not self._begun:
+            self._begin()
         self._buffer[self._count] = row
         self._count += 1
         if self._count == len(self._buffer):
@@ -213,11 +267,15 @@ class CsvObserver:
                 self._file.write(format_rows(self._buffer[:count].ravel().tolist(),
                                              self._width))
                 self._file.flush()
+                self._good = self._file.buffer.tell()
             except OSError as exc:  # a full disk, a file size limit
                 self._abandon_file()
-                raise SspError(f"writing the results file {self.path} failed after "
-                               f"{self.rows_written} rows: {exc.strerror or exc}") from None
+                _cut_back(self.path, self._good)
+                raise SspError(f"writing the results file {self.path} failed: "
+                               f"{_failure(exc, self.rows_written, self._last_time)}"
+                               ) from None
             self.rows_written += count
+            self._last_time = float(self._buffer[count - 1, 0])
 
     def _abandon_file(self) -> None:
         """Close the file after a write error (what could not be written stays lost)."""
@@ -241,7 +299,16 @@ class CsvObserver:
             raise SspError(f"writing the results file {self.path} failed: {last}")
 
     def finish(self) -> None:
-        """Write what is buffered, close the file or wait for the writer (idempotent)."""
+        """Write what is buffered, close the file or wait for the writer (idempotent).
+        Without a single row, a file the run created is removed again."""
+        if not self._begun:
+            if self._created:
+                self._created = False
+                try:
+                    self.path.unlink()
+                except OSError:
+                    pass
+            return
         if self._file is None and self._process is None:
             return
         try:

@@ -31,7 +31,8 @@ from orchestrator.record import CsvObserver, MemoryObserver
 
 
 class ExperimentError(SspError):
-    """No stop time or step size could be determined, or they make no sense."""
+    """The run cannot go as asked: no stop time or step size could be determined, they make
+    no sense, or the results file would replace the package or one of its files."""
 
 
 #: The most communication steps one run may take: 1e10 steps of a few microseconds each
@@ -293,6 +294,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     config = None
     try:
         config = load(path, ssd, parameter_sets=parameter_sets, parameters=parameters)
+        if output is not None:
+            _check_output(Path(output), Path(path), config.resources)
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         resolve_experiment(config, start_time, stop_time, step_size, models)
         Master(config, _Described(models), algorithm=algorithm, loop=loop, record=record)
@@ -309,6 +312,17 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
             pool.retire(lease)  # kept for a next run, or closed (done when it ran)
         if config is not None:
             config.close()
+
+
+def _check_output(output: Path, path: Path, package) -> None:
+    """The results file must not be the package (``-o cooperative.ssp``) or one of its
+    files: the run would replace what it runs."""
+    target = output.resolve()
+    inside = getattr(package, "root", None)
+    if target == path.resolve() or (
+            inside is not None and target.is_relative_to(inside) and target.exists()):
+        raise ExperimentError(f"the results file {output} is the package {path} or one of "
+                              f"its files: give another --output")
 
 
 class _Described(dict):

@@ -76,7 +76,7 @@ def test_fmi2error_from_a_c_fmu_is_reported_with_its_log_and_the_rows_kept(
     with pytest.raises(SimulationError) as err:
         run(ssp, step_size=0.1, output=out, in_memory=False)
     text = str(err.value)
-    assert "component 'c': fmi2DoStep returned fmi2Error at t = 0.5 s" in text
+    assert "component 'c': fmi2DoStep returned fmi2Error in the step from t = 0.5 s" in text
     assert "CCounter: step at t = 0.5 refused (fail_time)" in text
     assert err.value.component == "c" and err.value.time == pytest.approx(0.5)
     rows = read_csv(out)
@@ -94,7 +94,7 @@ def test_fmi2error_from_a_c_fmu_is_reported_with_its_log_and_the_rows_kept(
 def test_fmi2error_from_a_setter_names_the_call(tmp_path, test_fmus, c_fmu):
     ssp = package(tmp_path, test_fmus, c_fmu, a=10.0, b=0.0,
                   c_params=(w.parameter("u_max", "Real", 2.0),))
-    with pytest.raises(SimulationError, match=r"component 'c': fmi2Set\* returned fmi2Error "
+    with pytest.raises(SimulationError, match=r"component 'c': fmi2SetReal returned fmi2Error "
                                               r"at t = 0.3 s(.|\n)*CCounter: input u = 3 is "
                                               r"NaN or above u_max"):
         run(ssp, step_size=0.1)
@@ -175,4 +175,17 @@ def test_an_fmu_instantiable_once_per_process_is_not_used_twice(tmp_path, c_fmu,
             f"(canBeInstantiatedOnlyOncePerProcess), and component c1 "
             f"(SystemStructure.ssd:{line_1} <Component>) instantiates it already"
             ) in str(caught.value)
+    assert build.live_instance_count() == 0
+
+
+def test_a_run_that_fails_at_initialization_leaves_the_last_results_file(tmp_path, test_fmus,
+                                                                         c_fmu):
+    # u = b = 1.5 is above u_max = 1 already at initialization: no row is computed, so
+    # the results of the run before stay as they were.
+    ssp = package(tmp_path, test_fmus, c_fmu, c_params=(w.parameter("u_max", "Real", 1.0),))
+    out = tmp_path / "out.csv"
+    out.write_text("time,c.y\n0.0,1.0\n")
+    with pytest.raises(SimulationError, match="component 'c': fmi2SetReal"):
+        run(ssp, step_size=0.1, output=out, in_memory=False)
+    assert out.read_text() == "time,c.y\n0.0,1.0\n"
     assert build.live_instance_count() == 0

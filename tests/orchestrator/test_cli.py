@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import zipfile
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def test_failing_fmu_exit_one_names_it_and_keeps_rows(tmp_path, test_fmus, capsy
     code = main(["run", str(ssp), "--step-size", "0.1", "-o", str(out)])
     err = capsys.readouterr().err
     assert code == 1
-    assert "component 'f': fmi2DoStep returned" in err and "at t = 0.5 s" in err
+    assert "component 'f': fmi2DoStep returned" in err and "in the step from t = 0.5 s" in err
     assert "deliberate failure" in err and "Traceback" not in err
     assert read_csv(out)["time"][-1] == pytest.approx(0.5)
 
@@ -87,6 +88,24 @@ def test_run_prints_the_fmus_warnings_and_counts_them(tmp_path, test_fmus, capsy
         "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.6 s (logStatusWarning)",
         "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.7 s (logStatusWarning)",
         "orchestrator run: ... and 2 more FMU warnings"]
+
+
+def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, test_fmus,
+                                                                   capsys):
+    ssp = integrator_chain(tmp_path, test_fmus)
+    before = ssp.read_bytes()
+    assert main(["run", str(ssp), "--step-size", "0.1", "-o", str(ssp)]) == 1
+    assert "is the package" in capsys.readouterr().err
+    assert ssp.read_bytes() == before
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(ssp) as zf:
+        zf.extractall(folder)
+    fmu = next((folder / "resources").glob("*.fmu"))
+    fmu_bytes = fmu.read_bytes()
+    assert main(["run", str(folder), "--step-size", "0.1", "-o", str(fmu)]) == 1
+    assert "one of its files: give another --output" in capsys.readouterr().err
+    assert fmu.read_bytes() == fmu_bytes
+    assert main(["run", str(folder), "--step-size", "0.1", "-o", str(folder / "new.csv")]) == 0
 
 
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):

@@ -271,11 +271,13 @@ def test_a_file_size_limit_met_while_writing_keeps_the_rows_before(tmp_path, tes
     proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "writing the results file" in proc.stdout and "failed after" in proc.stdout
-    assert "File too large" in proc.stdout
-    lines = out.read_text().splitlines()
+    assert "writing the results file" in proc.stdout and "File too large after" in proc.stdout
+    text = out.read_text()
+    lines = text.splitlines()
     assert lines[0] == "time,src.y" and len(lines) > 100
-    assert out.stat().st_size <= 20000
+    assert out.stat().st_size <= 20000 and text.endswith("\n")  # no partial row
+    assert f"after {len(lines) - 1} rows, the last at t = {lines[-1].split(',')[0]} s" \
+        in proc.stdout
 
 
 def test_a_full_disk_is_an_error_naming_the_results_file(tmp_path, test_fmus):

@@ -188,7 +188,8 @@ def test_failure_names_component_time_log_keeps_rows_and_frees_all(tmp_path, alg
     links.append(("i1.x", "bad.u"))
     out = tmp_path / "r.csv"
     with pytest.raises(SimulationError, match=r"component 'bad': fmi2DoStep returned "
-                       r"fmi2Error at t = 0\.5 s\nFMU log:\n  \[fmi2Error\] bad: refusing") as err:
+                       r"fmi2Error in the step from t = 0\.5 s\nFMU log:\n  \[fmi2Error\] bad: "
+                       r"refusing") as err:
         simulate_system(system(slaves, links), slaves, stop_time=1.0, step_size=0.1,
                         algorithm=algorithm, output=out)
     assert err.value.component == "bad" and err.value.time == pytest.approx(0.5)
@@ -205,7 +206,7 @@ def test_raising_slave_is_reported_and_everything_freed():
     slaves, links = chain(2)
     slaves["i2"].raise_at = 0.3
     with pytest.raises(SimulationError, match=r"component 'i2': .*raised RuntimeError: "
-                       r"i2 exploded at 0\.3.* at t = 0\.3 s"):
+                       r"i2 exploded at 0\.3.* in the step from t = 0\.3 s"):
         simulate_system(system(slaves, links), slaves, stop_time=1.0, step_size=0.1)
     assert all(s.freed == 1 for s in slaves.values())
 

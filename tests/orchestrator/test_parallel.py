@@ -271,8 +271,8 @@ def test_failure_in_a_worker_is_reported_like_in_the_master(tmp_path, test_fmus,
     with pytest.raises(SimulationError) as err:
         run(ssp, step_size=h, output=out, jobs=2, placement={"f": 1, "src": 0, "i": 0})
     assert str(err.value) == str(sequential.value)
-    assert str(err.value).startswith(f"component 'f': fmi2DoStep returned {status} at "
-                                     "t = 0.5 s\nFMU log:")
+    assert str(err.value).startswith(f"component 'f': fmi2DoStep returned {status} in "
+                                     "the step from t = 0.5 s\nFMU log:")
     assert ("deliberate failure at t = 0.5 s" if mode == 0 else "RuntimeError") in str(err.value)
     assert (err.value.component, err.value.time) == ("f", pytest.approx(0.5))
     rows = read_csv(out)

@@ -63,8 +63,9 @@ def test_csv_quotes_names_with_commas(tmp_path):
     path = tmp_path / "q.csv"
     csv = CsvObserver(path)
     csv.start(["time", 'odd,name"x'], 1)
+    csv.observe(np.array([0.0, 1.0]))
     csv.finish()
-    assert path.read_text() == 'time,"odd,name""x"\n'
+    assert path.read_text() == 'time,"odd,name""x"\n0.0,1.0\n'
 
 
 def test_unwritable_csv_is_an_ssp_error(tmp_path):

@@ -68,23 +68,33 @@ def test_auto_uses_a_process_only_for_large_files(tmp_path):
     small.finish()
     large = CsvObserver(tmp_path / "l.csv")
     large.start(COLUMNS, PROCESS_MIN_VALUES // len(COLUMNS) + 1)
+    large.observe(rows(1)[0])  # the first row replaces the file and starts the writer
     assert large._process is not None
     large.finish()
     assert large._process is None
-    assert (tmp_path / "l.csv").read_text() == "time,a.y,b.q[1],c.z\n"
+    assert (tmp_path / "l.csv").read_text() == "time,a.y,b.q[1],c.z\n0.0,0.30000000000000004," \
+        "0.3333333333333333,-0.0\n"
 
 
-def test_header_only_and_finish_twice_with_a_process(tmp_path):
-    observer = CsvObserver(tmp_path / "h.csv", writer="process")
-    observer.start(COLUMNS, 0)
-    observer.finish()
-    observer.finish()
-    assert (tmp_path / "h.csv").read_text() == "time,a.y,b.q[1],c.z\n"
+@pytest.mark.parametrize("writer", ["process", "inline"])
+def test_a_run_without_a_row_leaves_the_file_as_it_was(tmp_path, writer):
+    # A run that fails at initialization: an earlier run's results stay; a file the run
+    # created goes again. finish() twice is harmless.
+    kept = tmp_path / "kept.csv"
+    kept.write_text("time,x\n0.0,1.0\n")
+    for path in (kept, tmp_path / "new.csv"):
+        observer = CsvObserver(path, writer=writer)
+        observer.start(COLUMNS, 10)
+        observer.finish()
+        observer.finish()
+    assert kept.read_text() == "time,x\n0.0,1.0\n"
+    assert not (tmp_path / "new.csv").exists()
 
 
 def test_a_writer_process_that_dies_is_an_ssp_error_naming_the_file(tmp_path):
     observer = CsvObserver(tmp_path / "dead.csv", writer="process", block=2)
     observer.start(COLUMNS, 100)
+    observer.observe(rows(1)[0])
     observer._process.kill()
     observer._process.wait()
     with pytest.raises(SspError, match=r"writing the results file .*dead\.csv failed"):
@@ -97,3 +107,44 @@ def test_a_writer_process_that_dies_is_an_ssp_error_naming_the_file(tmp_path):
 def test_unknown_writer_is_a_value_error(tmp_path):
     with pytest.raises(ValueError, match="writer must be one of"):
         CsvObserver(tmp_path / "x.csv", writer="thread")
+
+
+_FULL_DISK = """
+import resource, signal, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from orchestrator.errors import SspError
+from orchestrator.record import CsvObserver
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit: EFBIG, not a signal
+resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[3]), int(sys.argv[3])))
+observer = CsvObserver(sys.argv[2], writer=sys.argv[4], block=10)
+observer.start(["time", "a", "b"], 1000)
+try:
+    for k in range(1000):
+        observer.observe(np.array([k / 1000, 1 / 3, 2 / 3]))
+    observer.finish()
+except SspError as exc:
+    print(exc)
+"""
+
+
+@pytest.mark.parametrize("writer", ["process", "inline"])
+def test_a_full_disk_leaves_the_last_complete_row_and_says_which(tmp_path, writer):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = str(Path(__file__).resolve().parents[2])
+    path = tmp_path / "full.csv"
+    # 4000 bytes: the header and 10 blocks of 10 rows of ~46 bytes fit, part of the 9th not.
+    out = subprocess.run([sys.executable, "-c", _FULL_DISK, repo, str(path), "4000", writer],
+                         capture_output=True, text=True, timeout=60)
+    text = path.read_text()
+    assert text.endswith("\n") and len(text) <= 4000
+    back = read_csv(path)
+    assert back["time"].tolist() == [k / 1000 for k in range(len(back))]
+    n = len(back)
+    assert n % 10 == 0 and n > 0  # whole blocks: each is written and flushed at once
+    assert f"after {n} rows, the last at t = {(n - 1) / 1000!r} s (the file ends with the " \
+           "last complete row)" in out.stdout, (out.stdout, out.stderr)
+    assert "File too large" in out.stdout

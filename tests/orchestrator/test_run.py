@@ -108,7 +108,8 @@ def test_fmu_failure_at_half_a_second(tmp_path, test_fmus, monkeypatch, mode):
              ("i", "Integrator", [IN, ("x", "output")], [])]
     ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("f.y", "i.u")])
     out = tmp_path / "out.csv"
-    message = (r"component 'f': fmi2DoStep returned fmi2(Discard|Fatal) at t = 0\.5 s\n"
+    message = (r"component 'f': fmi2DoStep returned fmi2(Discard|Fatal) in the step from "
+               r"t = 0\.5 s\n"
                r"FMU log:\n(.|\n)*(deliberate failure at t = 0\.5 s|RuntimeError)")
     with pytest.raises(SimulationError, match=message) as err:
         run(ssp, step_size=0.1, output=out, algorithm="gauss-seidel")
