@@ -257,7 +257,8 @@ MAX_PRINTED_MESSAGES = 20
 
 
 def _fmu_warnings(log: list[str]) -> list[str]:
-    return [line for line in log if line.startswith("[fmi2Warning]")]
+    """The FMUs' warnings and the teardown's problems (a failed fmi2Terminate)."""
+    return [line for line in log if line.startswith(("[fmi2Warning]", "[teardown]"))]
 
 
 def print_fmu_warnings(log: list[str], who: str = "orchestrator run") -> None:
@@ -373,8 +374,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 def entry() -> None:
     """The ``orchestrator`` console script: :func:`main`, then
     :func:`orchestrator.process.exit_process` (around pythonfmu's exit-time bug)."""
+    import faulthandler
+
     from orchestrator.process import exit_process
 
+    # A crash in an FMU's native code in this process (SIGSEGV) prints where it happened
+    # instead of ending in silence.
+    faulthandler.enable()
     exit_process(main())
 
 

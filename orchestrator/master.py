@@ -84,6 +84,12 @@ def _phase(function: str) -> int:
     return _PHASES[function[:10] if function.startswith("fmi2DoStep") else function[:7]]
 
 
+def _home(slave) -> tuple:
+    """The FMU and the process an instance lives in: fmi2Fatal corrupts every instance of
+    an FMU in one process (FMI 2.0, 2.1.3), not those a worker process loaded apart."""
+    return fmu_identity(slave), getattr(getattr(slave, "worker", None), "index", 0)
+
+
 def _call_name(prefix: str, kinds) -> str:
     """``fmi2SetReal`` for one type, ``fmi2SetReal/Integer`` for the calls of several."""
     return prefix + "/".join(kinds) if kinds else prefix + "*"
@@ -1090,10 +1096,11 @@ class Master:
         ``fmi2Terminate`` only for slaves that left initialization mode and did not
         fail (the FMI 2.0 co-simulation state machine allows it nowhere else), then
         ``fmi2FreeInstance`` for every one, except the instances of an FMU one of whose
-        instances returned ``fmi2Fatal``: FMI 2.0 (2.1.3) says the computations of *all*
-        its instances are then irreparably corrupted and no function of it may be called
-        again. They are left to the process (for a pythonfmu FMU, freeing after Fatal
-        releases Python objects twice and crashes the interpreter later).
+        instances returned ``fmi2Fatal`` in the same process: FMI 2.0 (2.1.3) says the
+        computations of *all* its instances are then irreparably corrupted and no function
+        of it may be called again. They are left to the process (for a pythonfmu FMU,
+        freeing after Fatal releases Python objects twice and crashes the interpreter
+        later).
 
         Returns
         -------
@@ -1102,7 +1109,7 @@ class Master:
         """
         problems = []
         interrupt = None  # a KeyboardInterrupt: every slave is freed first, then it goes on
-        fatal = {fmu_identity(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
+        fatal = {_home(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
         for name, slave in self.slaves.items():
             try:
                 self._close_one(name, slave, fatal, problems)
@@ -1117,7 +1124,7 @@ class Master:
     def _close_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
         """Terminate (when allowed) and free, or abandon, one slave (:meth:`close`)."""
         state = self._state.get(name, "instantiated")
-        if fmu_identity(slave) in fatal:
+        if _home(slave) in fatal:
             abandon = getattr(slave, "abandon", None)
             if abandon is not None:
                 abandon()

@@ -36,14 +36,15 @@ several processes, each is marked failed (an fmi2Fatal one is then abandoned, no
 freed) and the first in the sequential step's order (set, step, get; component order)
 is reported. A worker that dies (a crash in an FMU) ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming its components, how it ended and
-the step; the rows before are kept. Workers ignore SIGINT and SIGTERM: the master's stop
-request ends the run and then the workers; a step still running when a second Ctrl-C
-cuts the loop gets :data:`_TEARDOWN_TIMEOUT` seconds before its worker is killed. A
-worker whose master dies ends too: on Linux the kernel kills it at once
-(``PR_SET_PDEATHSIG``), even in the middle of an FMU call; elsewhere it frees its FMUs
-and exits when its stepping loop or its socket notices. (The kernel ties this to the
-thread that started the worker: an idle pool serves only runs of that thread, see
-:meth:`WorkerPool.take`.)
+the step; the rows before are kept. Workers run in a process group of their own (a
+Ctrl-C to the terminal's group reaches the master only, also while a worker starts) and
+ignore SIGINT and SIGTERM: the master's stop request ends the run and then the workers;
+a step still running when a second Ctrl-C cuts the loop gets :data:`_TEARDOWN_TIMEOUT`
+seconds before its worker is killed. A worker whose master dies ends too: on Linux the
+kernel kills it at once (``PR_SET_PDEATHSIG``), even in the middle of an FMU call;
+elsewhere it frees its FMUs and exits when its stepping loop or its socket notices. (The
+kernel ties this to the thread that started the worker: an idle pool serves only runs of
+that thread, see :meth:`WorkerPool.take`.)
 
 POSIX on x86-64 only: file descriptors are passed to the workers, and the control
 block's handshake relies on x86-64 keeping stores in order and making them visible to
@@ -244,9 +245,12 @@ class _Worker:
             env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
             code = ("from orchestrator.parallel import worker_main; "
                     f"worker_main({theirs.fileno()}, {control}, {os.getpid()})")
+            # A process group of its own: a Ctrl-C or SIGTERM sent to the master's group
+            # (a terminal, `timeout`) reaches only the master, also while this worker
+            # still starts (before worker_main ignores them), and the master ends it.
             self.process = subprocess.Popen(
                 [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control),
-                stdin=subprocess.DEVNULL, env=env)
+                stdin=subprocess.DEVNULL, env=env, process_group=0)
             self._map = mmap.mmap(control, _CONTROL_BYTES)
             self.conn = Connection(ours.detach())
         except BaseException:

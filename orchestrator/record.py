@@ -229,7 +229,8 @@ class CsvObserver:
                 self._process = subprocess.Popen(
                     [sys.executable, "-I", "-c", WRITER_SOURCE, str(self.path),
                      str(self._width), str(len(self._buffer))],
-                    stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+                    stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                    process_group=0)  # a Ctrl-C to the master's group is the master's
             except OSError as exc:
                 raise SspError(f"cannot start the writer process of the results file "
                                f"{self.path}: {exc}") from exc

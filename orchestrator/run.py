@@ -18,6 +18,7 @@ steps); the run ends at ``start + n*h``, never after ``stop``.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -179,7 +180,9 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                 log.extend(fmu_messages(slaves))
         finally:
             if master is not None:
-                master.close()
+                problems = master.close()
+                if log is not None:  # the results are complete: reported, not raised
+                    log.extend(f"[teardown] {p}" for p in problems)
             else:
                 for slave in slaves.values():
                     try:
@@ -266,7 +269,9 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         fmi2Warning and above (``"[fmi2Warning] contact: BeamContact: JR3 reading ..."``),
         component by component: what a run that ends normally has to say, such as a
         saturated sensor or a joint at its stop. Messages come only from FMUs
-        instantiated with logging on (``logging_on``).
+        instantiated with logging on (``logging_on``). Then one ``[teardown] ...`` line
+        per problem of the teardown (an ``fmi2Terminate`` that failed: the results are
+        complete, so it is reported here, not raised).
 
     Returns
     -------
@@ -297,8 +302,11 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         if output is not None:
             _check_output(Path(output), Path(path), config.resources)
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
-        resolve_experiment(config, start_time, stop_time, step_size, models)
-        Master(config, _Described(models), algorithm=algorithm, loop=loop, record=record)
+        n_steps = resolve_experiment(config, start_time, stop_time, step_size, models)[3]
+        described = Master(config, _Described(models), algorithm=algorithm, loop=loop,
+                           record=record)
+        if in_memory:
+            _check_memory(n_steps + 1, len(described.columns))
         place(list(config.components), jobs, placement)
         slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
                              jobs=jobs, placement=dict(placement or {}), pool=pool)
@@ -312,6 +320,21 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
             pool.retire(lease)  # kept for a next run, or closed (done when it ran)
         if config is not None:
             config.close()
+
+
+def _check_memory(rows: int, columns: int) -> None:
+    """The rows kept in memory (``in_memory``) must fit in this machine's memory."""
+    need = 8 * rows * columns
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # not a POSIX system: no check
+        return
+    if need > have:
+        raise ExperimentError(f"{rows} rows of {columns} values kept in memory would take "
+                              f"{need / 2 ** 30:.1f} GiB, more than the "
+                              f"{have / 2 ** 30:.1f} GiB of this machine: stream them to a "
+                              f"file instead (in_memory=False with an output; the command "
+                              f"line does), or record fewer variables")
 
 
 def _check_output(output: Path, path: Path, package) -> None:

@@ -108,6 +108,16 @@ def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, tes
     assert main(["run", str(folder), "--step-size", "0.1", "-o", str(folder / "new.csv")]) == 0
 
 
+def test_run_prints_a_failed_terminate(tmp_path, test_fmus, capsys):
+    comps = [("src", "Source", [OUT], []), ("f", "Fail", [IN, OUT], [("mode", "Integer", 4)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    assert main(["run", str(ssp), "--step-size", "0.5", "-o", str(tmp_path / "t.csv")]) == 0
+    captured = capsys.readouterr()
+    assert "1 FMU warning)" in captured.out
+    assert captured.err == ("orchestrator run: [teardown] component 'f': fmi2Terminate "
+                            "returned fmi2Fatal\n")
+
+
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
     comps = [("g", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [])

@@ -214,15 +214,28 @@ def test_a_stale_retire_and_an_interrupted_claim_leave_no_worker_astray(workers,
 
 
 def test_a_worker_that_gave_up_an_instance_is_not_used_again(tmp_path, test_fmus, workers):
-    # f (in this process) returns fmi2Fatal: every instance of its FMU is given up
-    # unfreed, g's in the worker too, and that worker is not kept.
+    # f (in the worker) returns fmi2Fatal: every instance of its FMU in that process is
+    # given up unfreed, g's there too, and that worker is not kept.
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
+             ("g", "Fail", [IN, OUT], [("fail_time", "Real", 100.0), ("mode", "Integer", 0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
+    with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
+        run(ssp, step_size=0.1, jobs=2, placement={"f": 1, "src": 0, "g": 1})
+    assert_all_ended(workers, kept=False)
+
+
+def test_fatal_in_this_process_leaves_the_workers_instances_of_the_fmu_alone(
+        tmp_path, test_fmus, workers):
+    # FMI 2.0, 2.1.3: fmi2Fatal corrupts the FMU's instances in its process; the worker's
+    # instance lives in another address space, is freed normally, and the worker kept.
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
              ("g", "Fail", [IN, OUT], [("fail_time", "Real", 100.0), ("mode", "Integer", 0)])]
     ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
     with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
         run(ssp, step_size=0.1, jobs=2, placement={"f": 0, "src": 0, "g": 1})
-    assert_all_ended(workers, kept=False)
+    assert_all_ended(workers, kept=True)
 
 
 def test_failed_creations_report_the_first_in_component_order(tmp_path, test_fmus, workers):
@@ -596,3 +609,26 @@ def test_a_request_the_worker_does_not_know_is_an_error_naming_it(workers):
     finally:
         pool.close()
     assert_all_ended(workers)
+
+
+def test_workers_and_the_csv_writer_are_out_of_the_masters_process_group(workers, tmp_path):
+    # A Ctrl-C (or `timeout -s INT`) signals the terminal's whole process group: a worker
+    # still importing numpy would die of it and the run end as a worker failure. In a
+    # group of their own only the master gets it, and the master ends them in order.
+    from orchestrator.record import CsvObserver
+
+    pool = parallel.WorkerPool(1)
+    try:
+        worker = pool.workers[0].process
+        assert os.getpgid(worker.pid) == worker.pid != os.getpgid(0)
+    finally:
+        pool.close()
+    assert_all_ended(workers)
+    observer = CsvObserver(tmp_path / "w.csv", writer="process")
+    observer.start(["time"], 10)
+    observer.observe(np.zeros(1))
+    try:
+        writer = observer._process
+        assert os.getpgid(writer.pid) == writer.pid != os.getpgid(0)
+    finally:
+        observer.finish()

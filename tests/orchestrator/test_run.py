@@ -139,6 +139,48 @@ def test_the_fmus_warnings_of_a_run_that_ends_normally_are_returned(tmp_path, te
                    for t in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)]
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failed_terminate_is_reported_in_the_log_and_the_rows_kept(tmp_path, test_fmus, jobs):
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("mode", "Integer", 4)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    log: list[str] = []
+    result = run(ssp, step_size=0.1, log=log, jobs=jobs, placement={"f": jobs - 1})
+    assert result["time"][-1] == pytest.approx(1.0)
+    assert log[-1] == "[teardown] component 'f': fmi2Terminate returned fmi2Fatal"
+
+
+def test_fatal_in_a_worker_leaves_the_same_fmu_in_the_master_to_be_freed(tmp_path, test_fmus,
+                                                                        monkeypatch):
+    # FMI 2.0, 2.1.3: fmi2Fatal corrupts every instance of the FMU in its process; the
+    # master's own instance of the same FMU is another process's copy of it.
+    calls = []
+    for method in ("free", "abandon"):
+        original = getattr(build.FmuSlave, method)
+
+        def spy(self, original=original, method=method):
+            calls.append((method, self.name))
+            original(self)
+        monkeypatch.setattr(build.FmuSlave, method, spy)
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
+             ("g", "Fail", [IN, OUT], [("fail_time", "Real", 9.0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
+    with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
+        run(ssp, step_size=0.1, jobs=2, placement={"f": 1, "src": 0, "g": 0})
+    assert sorted(calls) == [("free", "g"), ("free", "src")]  # f's are the worker's
+
+
+def test_a_result_too_large_for_memory_is_refused_before_any_fmu_runs(tmp_path, test_fmus):
+    ssp = integrator_chain(tmp_path, test_fmus)
+    with pytest.raises(ExperimentError, match=r"rows of 4 values kept in memory would take "
+                                              r"[0-9.]+ GiB, more than the [0-9.]+ GiB of "
+                                              r"this machine: stream them to a file"):
+        run(ssp, step_size=1e-3, stop_time=1e7)  # 1e10 rows, 320 GB
+    assert build.live_instance_count() == 0
+    run(ssp, step_size=0.1, stop_time=0.2, in_memory=False, output=tmp_path / "x.csv")
+
+
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
     comps = [("a", "Gain", [IN, OUT], []), ("b", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [("a.y", "b.u"), ("b.y", "a.u")])

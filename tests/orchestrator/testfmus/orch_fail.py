@@ -5,7 +5,7 @@ as ``fmi2Discard``); ``mode`` 1: ``do_step`` raises ``RuntimeError`` (reported a
 ``fmi2Fatal``); ``mode`` 2: the process aborts (SIGABRT, as a crash in an FMU's native
 code would end it: only for worker processes). The step starting at ``t`` fails when
 ``t >= fail_time``. ``mode`` 3: no step fails; each from ``fail_time`` on logs an
-fmi2Warning instead.
+fmi2Warning instead. ``mode`` 4: no step fails; ``fmi2Terminate`` raises (fmi2Fatal).
 """
 
 import os
@@ -32,7 +32,13 @@ class Fail(Fmi2Slave):
         self.register_variable(Real("y", causality=Fmi2Causality.output,
                                     getter=lambda: self.u))
 
+    def terminate(self):
+        if self.mode == 4:
+            raise RuntimeError("Fail: deliberate failure of fmi2Terminate")
+
     def do_step(self, current_time, step_size):
+        if self.mode == 4:
+            return True
         if current_time >= self.fail_time - 1e-12:
             if self.mode == 3:
                 self.log(f"Fail: warning at t = {current_time:g} s", Fmi2Status.warning)
