@@ -50,8 +50,20 @@ class SimulationError(SspError):
         self.log = list(log or [])
         text = message
         if self.log:
-            text += "\nFMU log:\n" + "\n".join(f"  {m}" for m in self.log[-20:])
+            text += "\nFMU log:\n" + "\n".join(f"  {m}" for m in _collapsed(self.log)[-20:])
         super().__init__(text)
+
+
+def _collapsed(lines: list[str]) -> list[str]:
+    """``lines`` with each run of one repeated line shown once, with its count."""
+    out: list[str] = []
+    count = 0
+    for k, line in enumerate(lines):
+        count += 1
+        if k + 1 == len(lines) or lines[k + 1] != line:
+            out.append(line if count == 1 else f"{line} [{count} times]")
+            count = 0
+    return out
 
 
 class Interrupted(SimulationError):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -26,7 +27,7 @@ import numpy as np
 
 from orchestrator.build import ModelInfo, instantiate, read_model_info
 from orchestrator.config import SystemConfig
-from orchestrator.errors import SimulationError, SspError
+from orchestrator.errors import SimulationError, SspError, SspWarning
 from orchestrator.master import Master, Slave
 from orchestrator.record import CsvObserver, MemoryObserver
 
@@ -302,7 +303,13 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         if output is not None:
             _check_output(Path(output), Path(path), config.resources)
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
-        n_steps = resolve_experiment(config, start_time, stop_time, step_size, models)[3]
+        t0, stop, h, n_steps = resolve_experiment(config, start_time, stop_time, step_size,
+                                                  models)
+        end = t0 + n_steps * h
+        if stop - end > 1e-9 * h:
+            warnings.warn(f"{config.source or config.name}: the stop time {stop:g} s is not "
+                          f"a whole number of steps of {h:g} s from {t0:g} s: the run ends "
+                          f"at {end:.12g} s", SspWarning, stacklevel=2)
         described = Master(config, _Described(models), algorithm=algorithm, loop=loop,
                            record=record)
         if in_memory:

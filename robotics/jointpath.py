@@ -341,16 +341,28 @@ def cart2jsp(
     tol = ACCEPT_SHARE * gamma
     tol_rot = None if gamma_rot is None else ACCEPT_SHARE * gamma_rot
 
+    def solve(l: float, q_near):
+        """``ik`` at ``l``; its error says where on the path (the same exception)."""
+        T = pose_at(l)
+        try:
+            return ik(T, q_near)
+        except RoboticsError as exc:
+            if len(exc.args) == 1 and isinstance(exc.args[0], str):
+                p = ", ".join(f"{v:.4f}" for v in T[:3, 3])
+                exc.args = (f"{exc.args[0]}, at l = {l:.4f} m of the {length:.4f} m path "
+                            f"(position [{p}] m)",)
+            raise
+
     def joint_derivative(l: float, q: np.ndarray, side: int) -> np.ndarray:
         """dphi/dl at l: central difference, one-sided (side -1/+1) at stops and ends."""
         lo = l - FD_STEP if side <= 0 and l - FD_STEP >= 0.0 else l
         hi = l + FD_STEP if side >= 0 and l + FD_STEP <= length else l
-        q_lo = q if lo == l else ik(pose_at(lo), q)
-        q_hi = q if hi == l else ik(pose_at(hi), q)
+        q_lo = q if lo == l else solve(lo, q)
+        q_hi = q if hi == l else solve(hi, q)
         return (q_hi - q_lo) / (hi - lo)
 
     l0 = 0.0
-    q_start = ik(pose_at(0.0), None)
+    q_start = solve(0.0, None)
     d_start = joint_derivative(0.0, q_start, +1)
     knots, q0s, q1s, d0s, d1s = [0.0], [], [], [], []
     step = float(delta)
@@ -364,7 +376,7 @@ def cart2jsp(
         at_stop = l1 >= stop - 1e-12
         if at_stop:
             l1 = stop
-        q_end = ik(pose_at(l1), q_start)
+        q_end = solve(l1, q_start)
         d_end = joint_derivative(l1, q_end, -1 if at_stop else 0)
         trial = JointSpline(np.array([l0, l1]), q_start[None], q_end[None], d_start[None],
                             d_end[None])

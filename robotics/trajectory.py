@@ -197,10 +197,18 @@ class TrajectoryConfig:
         if "limits" in data:
             lim = data["limits"]
             lim_known = {f.name for f in dataclasses.fields(Limits)}
-            if not isinstance(lim, dict) or any(k not in lim_known for k in lim):
+            if not isinstance(lim, dict):
                 raise TrajectoryError(
-                    f"{source}: limits must be an object with keys among {sorted(lim_known)}"
-                )
+                    f"{source}: limits must be an object with keys among {sorted(lim_known)}")
+            for key, value in lim.items():
+                if key not in lim_known:
+                    raise TrajectoryError(f"{source}: limits: unrecognized key {key!r} (the "
+                                          f"keys are {', '.join(sorted(lim_known))})")
+                try:
+                    np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    raise TrajectoryError(f"{source}: limits: {key} = {value!r} is not a "
+                                          f"number or a list of numbers") from None
             values["limits"] = Limits(**{**dataclasses.asdict(DEFAULT_CONFIG.limits), **lim})
         for key in ("waypoints", "zones", "j4", "j5", "q2000_near"):
             if isinstance(values[key], list):

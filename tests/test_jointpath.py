@@ -142,5 +142,7 @@ def test_bad_arguments():
 
 def test_unreachable_path_names_the_joint():
     far = make_path([[0.45, -0.70, 1.20], [0.45, -0.70, 0.30]])
-    with pytest.raises(irb6.JointLimitError, match="IRB6: joint 2"):
+    with pytest.raises(irb6.JointLimitError, match=r"IRB6: joint 2 = .* deg is outside its "
+                       r"limits .* deg, at l = 0\.\d{4} m of the 0\.9000 m path \(position "
+                       r"\[0\.4500, -0\.7000, \d\.\d{4}\] m\)"):
         cart2jsp6(far)

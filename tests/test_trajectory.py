@@ -182,7 +182,13 @@ def test_config_from_dict_and_unknown_keys():
     with pytest.raises(TrajectoryError, match="cfg.json: unrecognized key 'speed'"):
         TrajectoryConfig.from_dict({"speed": 1.0}, source="cfg.json")
     with pytest.raises(TrajectoryError, match="limits must be an object with keys among"):
-        TrajectoryConfig.from_dict({"limits": {"vmax": 1.0}})
+        TrajectoryConfig.from_dict({"limits": [1.0]})
+    with pytest.raises(TrajectoryError, match=r"cfg.json: limits: unrecognized key 'vmax' "
+                                              r"\(the keys are a_max, a_min, qd_max"):
+        TrajectoryConfig.from_dict({"limits": {"vmax": 1.0}}, source="cfg.json")
+    with pytest.raises(TrajectoryError, match=r"limits: v_max = 'fast' is not a number or a "
+                                              r"list of numbers"):
+        TrajectoryConfig.from_dict({"limits": {"v_max": "fast"}})
 
 
 def test_interpolated_orientation_config():

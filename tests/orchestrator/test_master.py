@@ -295,3 +295,13 @@ def test_failure_during_initialization_frees_everything():
     assert [s.freed for s in slaves.values()] == [1, 1, 1]
     assert slaves["i2"].terminated == 0
     assert [s.terminated for s in slaves.values()] == [0, 0, 0]  # none left initialization
+
+
+def test_a_repeated_log_line_is_shown_once_with_its_count():
+    from orchestrator.errors import SimulationError
+
+    log = ["[fmi2Warning] f: w"] * 19 + ["[fmi2Error] f: e"]
+    text = str(SimulationError("component 'f': failed", log=log))
+    assert text == ("component 'f': failed\nFMU log:\n  [fmi2Warning] f: w [19 times]\n"
+                    "  [fmi2Error] f: e")
+    assert SimulationError("x", log=log).log == log  # the log itself is kept whole

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 import sspwriter as w
 
 from orchestrator import build
-from orchestrator.errors import SimulationError, SystemStructureError
+from orchestrator.errors import SimulationError, SspWarning, SystemStructureError
 from orchestrator.record import read_csv
 from orchestrator.run import ExperimentError, run
 
@@ -179,6 +180,17 @@ def test_a_result_too_large_for_memory_is_refused_before_any_fmu_runs(tmp_path, 
         run(ssp, step_size=1e-3, stop_time=1e7)  # 1e10 rows, 320 GB
     assert build.live_instance_count() == 0
     run(ssp, step_size=0.1, stop_time=0.2, in_memory=False, output=tmp_path / "x.csv")
+
+
+def test_a_stop_time_between_two_steps_is_a_warning_naming_the_end(tmp_path, test_fmus):
+    ssp = integrator_chain(tmp_path, test_fmus)
+    with pytest.warns(SspWarning, match=r"the stop time 0\.7 s is not a whole number of "
+                                        r"steps of 0\.3 s from 0 s: the run ends at 0\.6 s"):
+        result = run(ssp, step_size=0.3, stop_time=0.7)
+    assert result["time"][-1] == pytest.approx(0.6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SspWarning)
+        run(ssp, step_size=0.1, stop_time=0.7)  # 7 steps of 0.1 s, to rounding
 
 
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
