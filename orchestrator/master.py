@@ -1089,55 +1089,78 @@ class Master:
 
     # -- teardown -----------------------------------------------------------------------
 
-    def close(self) -> list[str]:
+    def close(self, before_free: Callable[[], None] | None = None) -> list[str]:
         """Terminate and free every slave, whatever state it is in; raises nothing but a
         KeyboardInterrupt met on the way, again after every slave is done.
 
-        ``fmi2Terminate`` only for slaves that left initialization mode and did not
+        First ``fmi2Terminate`` for every slave that left initialization mode and did not
         fail (the FMI 2.0 co-simulation state machine allows it nowhere else), then
-        ``fmi2FreeInstance`` for every one, except the instances of an FMU one of whose
-        instances returned ``fmi2Fatal`` in the same process: FMI 2.0 (2.1.3) says the
-        computations of *all* its instances are then irreparably corrupted and no function
-        of it may be called again. They are left to the process (for a pythonfmu FMU,
-        freeing after Fatal releases Python objects twice and crashes the interpreter
-        later).
+        ``before_free`` (the run collects the FMUs' messages, those of the terminates
+        included), then ``fmi2FreeInstance`` for every one, except the instances of an
+        FMU one of whose instances returned ``fmi2Fatal`` (in a step or in its terminate)
+        in the same process: FMI 2.0 (2.1.3) says the computations of *all* its instances
+        are then irreparably corrupted and no function of it may be called again. They
+        are left to the process (for a pythonfmu FMU, freeing after Fatal releases Python
+        objects twice and crashes the interpreter later, at a garbage collection).
 
         Returns
         -------
         list of str
             Problems met on the way (a terminate that failed or raised), for the report.
         """
-        problems = []
+        problems: list[str] = []
         interrupt = None  # a KeyboardInterrupt: every slave is freed first, then it goes on
-        fatal = {_home(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
-        for name, slave in self.slaves.items():
-            try:
-                self._close_one(name, slave, fatal, problems)
-            except Exception as exc:  # teardown goes on whatever a slave does
-                problems.append(f"component {name!r}: teardown raised {exc!r}")
-            except BaseException as exc:  # noqa: BLE001 - re-raised after the others
-                interrupt = interrupt or exc
+        stages = [self._terminate_one, None, self._free_one]
+        for stage in stages:
+            if stage is None:
+                if before_free is not None:
+                    try:
+                        before_free()
+                    except Exception as exc:  # noqa: BLE001 - teardown goes on
+                        problems.append(f"collecting the FMUs' messages raised {exc!r}")
+                continue
+            fatal = {_home(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
+            for name, slave in self.slaves.items():
+                try:
+                    stage(name, slave, fatal, problems)
+                except Exception as exc:  # teardown goes on whatever a slave does
+                    problems.append(f"component {name!r}: teardown raised {exc!r}")
+                except BaseException as exc:  # noqa: BLE001 - re-raised after the others
+                    interrupt = interrupt or exc
         if interrupt is not None:
             raise interrupt
         return problems
 
-    def _close_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
-        """Terminate (when allowed) and free, or abandon, one slave (:meth:`close`)."""
-        state = self._state.get(name, "instantiated")
+    def _terminate_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
+        """``fmi2Terminate`` where allowed (:meth:`close`); a Fatal one marks the FMU."""
+        if self._state.get(name) != "initialized" or _home(slave) in fatal:
+            return
+        try:
+            status = slave.terminate()
+        except Exception as exc:  # teardown goes on whatever a slave does
+            problems.append(f"component {name!r}: fmi2Terminate raised {exc!r}")
+            self._state[name] = "failed"
+            return
+        if status is not None and status > 1:
+            said = [m for m in slave.messages if m.startswith(("[fmi2Error]", "[fmi2Fatal]"))]
+            problems.append(f"component {name!r}: fmi2Terminate returned "
+                            f"{status_name(status)}" + (f"; FMU log: {said[-1]}" if said else ""))
+            self._state[name] = "fatal" if status >= FMI2_FATAL else "failed"
+            if status >= FMI2_FATAL:
+                fatal.add(_home(slave))  # no further call of this FMU, terminate included
+        else:
+            self._state[name] = "terminated"
+
+    def _free_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
+        """``fmi2FreeInstance``, or abandon an instance of a Fatal FMU (:meth:`close`)."""
+        if self._state.get(name) in ("freed", "abandoned"):
+            return
         if _home(slave) in fatal:
             abandon = getattr(slave, "abandon", None)
             if abandon is not None:
                 abandon()
             self._state[name] = "abandoned"
             return
-        if state == "initialized":
-            try:
-                status = slave.terminate()
-                if status is not None and status > 1:
-                    problems.append(f"component {name!r}: fmi2Terminate returned "
-                                    f"{status_name(status)}")
-            except Exception as exc:  # teardown goes on whatever a slave does
-                problems.append(f"component {name!r}: fmi2Terminate raised {exc!r}")
         try:
             slave.free()
         except Exception as exc:  # teardown goes on whatever a slave does

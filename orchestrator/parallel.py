@@ -36,9 +36,9 @@ several processes, each is marked failed (an fmi2Fatal one is then abandoned, no
 freed) and the first in the sequential step's order (set, step, get; component order)
 is reported. A worker that dies (a crash in an FMU) ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming its components, how it ended and
-the step; the rows before are kept. Workers run in a process group of their own (a
-Ctrl-C to the terminal's group reaches the master only, also while a worker starts) and
-ignore SIGINT and SIGTERM: the master's stop request ends the run and then the workers;
+the step; the rows before are kept. Workers ignore SIGINT and SIGTERM from their start
+(:func:`orchestrator.process.spawn_deaf`): the master's stop request ends the run and
+then the workers;
 a step still running when a second Ctrl-C cuts the loop gets :data:`_TEARDOWN_TIMEOUT`
 seconds before its worker is killed. A worker whose master dies ends too: on Linux the
 kernel kills it at once (``PR_SET_PDEATHSIG``), even in the middle of an FMU call;
@@ -76,6 +76,7 @@ import numpy as np
 
 from orchestrator.build import _LIVE, BUFFER_DTYPES, FMI2_FATAL, FmuSlave, fmu_identity
 from orchestrator.errors import SimulationError, SspError
+from orchestrator.process import ignore_master_signals, spawn_deaf
 from orchestrator.transfer import gather_call
 
 __all__ = ["WorkerPool", "close_idle_pools", "ProxySlave", "RemoteCall", "WorkerError",
@@ -245,12 +246,11 @@ class _Worker:
             env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
             code = ("from orchestrator.parallel import worker_main; "
                     f"worker_main({theirs.fileno()}, {control}, {os.getpid()})")
-            # A process group of its own: a Ctrl-C or SIGTERM sent to the master's group
-            # (a terminal, `timeout`) reaches only the master, also while this worker
-            # still starts (before worker_main ignores them), and the master ends it.
-            self.process = subprocess.Popen(
+            # Deaf to a Ctrl-C or SIGTERM sent to the master's group (a terminal,
+            # `timeout`) from its start: the master gets it and ends the worker.
+            self.process = spawn_deaf(
                 [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control),
-                stdin=subprocess.DEVNULL, env=env, process_group=0)
+                stdin=subprocess.DEVNULL, env=env)
             self._map = mmap.mmap(control, _CONTROL_BYTES)
             self.conn = Connection(ours.detach())
         except BaseException:
@@ -825,9 +825,9 @@ def worker_main(conn_fd: int, control_fd: int, master: int) -> None:
     from orchestrator.process import exit_process
 
     # The master decides when to stop: a Ctrl-C or a SIGTERM sent to the whole process
-    # group reaches it too, and it ends the run and the workers in order.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # group reaches it too, and it ends the run and the workers in order (blocked since
+    # this process started, see spawn_deaf).
+    ignore_master_signals()
     _die_with_parent()
     if os.getppid() != master:  # the master died before that
         os._exit(1)

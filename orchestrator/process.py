@@ -23,11 +23,39 @@ import atexit
 import contextlib
 import ctypes
 import os
+import signal
+import subprocess
 import sys
 import threading
 from typing import NoReturn
 
-__all__ = ["exit_process"]
+__all__ = ["exit_process", "spawn_deaf"]
+
+#: The signals a helper process (a worker, the CSV writer) leaves to the master.
+MASTER_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+
+def spawn_deaf(args, **popen_kwargs) -> subprocess.Popen:
+    """``subprocess.Popen(args)`` for a helper that ignores SIGINT and SIGTERM from its
+    first instruction: they are blocked in this thread around the call, the child inherits
+    the mask, and the child sets them to ``SIG_IGN`` and then unblocks them
+    (:func:`ignore_master_signals`; a signal that came meanwhile is discarded). A Ctrl-C
+    to the terminal's process group, while the child still starts (imports numpy, say),
+    would otherwise kill it; the master gets the signal and ends its helpers in order.
+    The child stays in the master's process group, so Ctrl-Z stops it with the master.
+    """
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, MASTER_SIGNALS)
+    try:
+        return subprocess.Popen(args, **popen_kwargs)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+def ignore_master_signals() -> None:
+    """In a child of :func:`spawn_deaf`: ignore SIGINT and SIGTERM, then unblock them."""
+    for sig in MASTER_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, MASTER_SIGNALS)
 
 
 def exit_process(code: int | None = 0) -> NoReturn:

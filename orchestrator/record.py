@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import SspError
+from orchestrator.process import spawn_deaf
 
 
 def structured_dtype(columns: Sequence[str]) -> np.dtype:
@@ -131,10 +132,13 @@ def serve(path, width, block):
 
 if __name__ == "__main__":
     # Ctrl-C reaches the whole process group: the master decides when to stop, and this
-    # writer ends when its input does, having written every row it was given.
+    # writer ends when its input does, having written every row it was given. The
+    # signals are blocked since it started (orchestrator.process.spawn_deaf).
     import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signals = {signal.SIGINT, signal.SIGTERM}
+    for sig in signals:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, signals)
     serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]))
 """
 _WRITER: dict = {"__name__": "orchestrator_csv_writer"}
@@ -226,11 +230,10 @@ class CsvObserver:
             self._file.close()
             self._file = None
             try:
-                self._process = subprocess.Popen(
+                self._process = spawn_deaf(  # a Ctrl-C to the group is the master's
                     [sys.executable, "-I", "-c", WRITER_SOURCE, str(self.path),
                      str(self._width), str(len(self._buffer))],
-                    stdin=subprocess.PIPE, stderr=subprocess.PIPE,
-                    process_group=0)  # a Ctrl-C to the master's group is the master's
+                    stdin=subprocess.PIPE, stderr=subprocess.PIPE)
             except OSError as exc:
                 raise SspError(f"cannot start the writer process of the results file "
                                f"{self.path}: {exc}") from exc

@@ -177,14 +177,16 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         try:
             for observer in observers:
                 observer.finish()
-            if log is not None:
-                log.extend(fmu_messages(slaves))
         finally:
+            collect = None if log is None else (lambda: log.extend(fmu_messages(slaves)))
             if master is not None:
-                problems = master.close()
+                # The messages after the terminates (theirs included), before the frees.
+                problems = master.close(before_free=collect)
                 if log is not None:  # the results are complete: reported, not raised
                     log.extend(f"[teardown] {p}" for p in problems)
             else:
+                if collect is not None:
+                    collect()
                 for slave in slaves.values():
                     try:
                         slave.free()
@@ -344,13 +346,20 @@ def _check_memory(rows: int, columns: int) -> None:
                               f"line does), or record fewer variables")
 
 
+#: Files of a package folder a results file may not replace (a CSV of an earlier run may).
+_PACKAGE_SUFFIXES = {".ssp", ".ssd", ".ssv", ".ssm", ".fmu"}
+
+
 def _check_output(output: Path, path: Path, package) -> None:
     """The results file must not be the package (``-o cooperative.ssp``) or one of its
-    files: the run would replace what it runs."""
+    files (an SSD, SSV, SSM or FMU, anything under ``resources/``): the run would replace
+    what it runs."""
     target = output.resolve()
-    inside = getattr(package, "root", None)
-    if target == path.resolve() or (
-            inside is not None and target.is_relative_to(inside) and target.exists()):
+    root = getattr(package, "root", None)
+    inside = root is not None and target.is_relative_to(root) and target.exists()
+    if target == path.resolve() or (inside and (
+            target.suffix.lower() in _PACKAGE_SUFFIXES
+            or "resources" in target.relative_to(root).parts)):
         raise ExperimentError(f"the results file {output} is the package {path} or one of "
                               f"its files: give another --output")
 

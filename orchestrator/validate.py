@@ -338,8 +338,8 @@ def _walk(flat: Flat, system: SystemDef, path: tuple) -> None:
         end = _key(flat, path, system, conn.end_element, conn.end_connector, conn, "end",
                    by_name)
         if start is not None and end is not None:
-            if (_role(conn.start_element, start[1]) == "sink"
-                    and _role(conn.end_element, end[1]) == "source"):
+            roles = (_role(conn.start_element, start[1]), _role(conn.end_element, end[1]))
+            if roles in _BACKWARDS:
                 start, end = end, start  # written from its target: the data flows back
             flat.edges.append(Edge(start[0], end[0], start[1], end[1], conn))
 
@@ -350,6 +350,11 @@ def _walk(flat: Flat, system: SystemDef, path: tuple) -> None:
 _ELEMENT_ROLE = {"output": "source", "calculatedParameter": "source", "input": "sink"}
 _OWN_ROLE = {"input": "source", "parameter": "source", "output": "sink",
              "calculatedParameter": "sink"}
+
+
+#: Role pairs (start, end) of a connection written from its target to its source; None is
+#: an element's parameter, which may be either end.
+_BACKWARDS = {("sink", "source"), ("sink", None), (None, "source")}
 
 
 def _role(element: str | None, connector: ConnectorDef) -> str | None:

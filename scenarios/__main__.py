@@ -77,8 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trajectory", type=Path, default=None, metavar="CSV",
                     help="another trajectory table (written by `python -m robotics."
                          "trajectory`): sets trajectory.table_file and both robots' "
-                         "initial joints irb6.q0, irb2000.q0 to its first row (a --set of "
-                         "one of them wins)"),
+                         "initial joints irb6.q0, irb2000.q0 to its first row; these "
+                         "rank as --set values, above --parameter-set files, and a --set "
+                         "of one of them wins")
     ap.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                     help="master algorithm (default: jacobi)")
     ap.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
@@ -158,7 +159,8 @@ def _command(args, overrides: dict) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     if args.command == "demo":
         exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
-        run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides, args.jobs)
+        run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides, args.jobs,
+                stop_time=args.stop_time)
         print(f"results: {args.out / (exp.name + '.csv')}")
         print(f"plot:    {args.out / (exp.name + '.png')}")
         if not args.no_animation:
@@ -189,7 +191,7 @@ def _command(args, overrides: dict) -> int:
                                       overrides, args.jobs,
                                       results.get(twin.name) if twin is not None else None,
                                       args.stop_time)
-        except SspError as exc:
+        except (SspError, OSError, RoboticsError) as exc:
             exc.experiment = e.name  # for main's message
             raise
     if args.command == "all":

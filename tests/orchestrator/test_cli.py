@@ -105,7 +105,9 @@ def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, tes
     assert main(["run", str(folder), "--step-size", "0.1", "-o", str(fmu)]) == 1
     assert "one of its files: give another --output" in capsys.readouterr().err
     assert fmu.read_bytes() == fmu_bytes
-    assert main(["run", str(folder), "--step-size", "0.1", "-o", str(folder / "new.csv")]) == 0
+    for _ in range(2):  # an earlier run's results in the folder may be replaced
+        assert main(["run", str(folder), "--step-size", "0.1", "-o",
+                     str(folder / "new.csv")]) == 0
 
 
 def test_run_prints_a_failed_terminate(tmp_path, test_fmus, capsys):
@@ -114,8 +116,9 @@ def test_run_prints_a_failed_terminate(tmp_path, test_fmus, capsys):
     assert main(["run", str(ssp), "--step-size", "0.5", "-o", str(tmp_path / "t.csv")]) == 0
     captured = capsys.readouterr()
     assert "1 FMU warning)" in captured.out
-    assert captured.err == ("orchestrator run: [teardown] component 'f': fmi2Terminate "
-                            "returned fmi2Fatal\n")
+    assert captured.err.startswith("orchestrator run: [teardown] component 'f': "
+                                   "fmi2Terminate returned fmi2Fatal; FMU log: ")
+    assert "deliberate failure of fmi2Terminate" in captured.err
 
 
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):

@@ -611,24 +611,30 @@ def test_a_request_the_worker_does_not_know_is_an_error_naming_it(workers):
     assert_all_ended(workers)
 
 
-def test_workers_and_the_csv_writer_are_out_of_the_masters_process_group(workers, tmp_path):
+def test_a_helper_is_deaf_to_the_masters_signals_from_its_first_instruction():
     # A Ctrl-C (or `timeout -s INT`) signals the terminal's whole process group: a worker
-    # still importing numpy would die of it and the run end as a worker failure. In a
-    # group of their own only the master gets it, and the master ends them in order.
-    from orchestrator.record import CsvObserver
+    # still importing numpy died of it, and the run ended as a worker failure. The
+    # signals are blocked from the spawn until the child ignores them.
+    from orchestrator.process import spawn_deaf
 
+    slow_start = ("import time; time.sleep(0.3)\n"  # the imports a worker does first
+                  "from orchestrator.process import ignore_master_signals\n"
+                  "ignore_master_signals(); print('alive')")
+    child = spawn_deaf([sys.executable, "-c", slow_start], stdout=subprocess.PIPE, text=True,
+                       env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
+    child.send_signal(signal.SIGINT)
+    child.send_signal(signal.SIGTERM)
+    out, _ = child.communicate(timeout=30)
+    assert (child.returncode, out) == (0, "alive\n")
+    # This thread's mask is as it was.
+    assert not signal.pthread_sigmask(signal.SIG_BLOCK, []) & {signal.SIGINT, signal.SIGTERM}
+
+
+def test_a_worker_signalled_as_it_starts_serves_the_run(workers):
     pool = parallel.WorkerPool(1)
     try:
-        worker = pool.workers[0].process
-        assert os.getpgid(worker.pid) == worker.pid != os.getpgid(0)
+        pool.workers[0].process.send_signal(signal.SIGINT)
+        assert pool.workers[0].request("messages", "nobody") == []
     finally:
         pool.close()
     assert_all_ended(workers)
-    observer = CsvObserver(tmp_path / "w.csv", writer="process")
-    observer.start(["time"], 10)
-    observer.observe(np.zeros(1))
-    try:
-        writer = observer._process
-        assert os.getpgid(writer.pid) == writer.pid != os.getpgid(0)
-    finally:
-        observer.finish()

@@ -193,6 +193,17 @@ def test_a_value_through_a_system_connector_is_converted_once(make_package, gain
         {"g": {"k": pytest.approx(0.25, rel=1e-12)}}
 
 
+def test_a_parameter_route_written_from_its_target_sets_the_parameter(make_package):
+    # SSP 1.0, ssd:Connection: the kinds, not start and end, give the direction; an
+    # element's parameter may be either end, so the system connector decides here.
+    text = w.ssd(w.system("root", [
+        w.component("g", R + "Gain.fmu", w.connector("k", "parameter"))],
+        [w.connection("g.k", "S")],
+        system_connectors=[w.connector("S", "parameter")],
+        params=w.bindings(inline(real("S", 2.5)))))
+    assert params_of(make_package, text) == {"g": {"k": 2.5}}
+
+
 def test_a_unit_problem_on_a_parameter_route_is_reported(make_package, gain_in_m):
     text = w.ssd(w.system("root", [
         w.component("g", R + "GainM.fmu", w.connector("k", "parameter", unit="s"))],

@@ -148,7 +148,41 @@ def test_a_failed_terminate_is_reported_in_the_log_and_the_rows_kept(tmp_path, t
     log: list[str] = []
     result = run(ssp, step_size=0.1, log=log, jobs=jobs, placement={"f": jobs - 1})
     assert result["time"][-1] == pytest.approx(1.0)
-    assert log[-1] == "[teardown] component 'f': fmi2Terminate returned fmi2Fatal"
+    assert log[-1].startswith("[teardown] component 'f': fmi2Terminate returned fmi2Fatal; "
+                              "FMU log: [fmi2Fatal] f: ")
+    assert "deliberate failure of fmi2Terminate" in log[-1]
+
+
+def test_an_fmu_whose_terminate_was_fatal_is_abandoned_not_freed(tmp_path, test_fmus,
+                                                                  monkeypatch):
+    # FMI 2.0, 2.1.3: after fmi2Fatal no function of the FMU may be called, fmi2FreeInstance
+    # included (for pythonfmu, freeing then crashed the interpreter at a later garbage
+    # collection). Every instance of it in the process is left alone.
+    import gc
+
+    calls = []
+    for method in ("free", "abandon"):
+        original = getattr(build.FmuSlave, method)
+
+        def spy(self, original=original, method=method):
+            calls.append((method, self.name))
+            original(self)
+        monkeypatch.setattr(build.FmuSlave, method, spy)
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("mode", "Integer", 4)]),
+             ("g", "Fail", [IN, OUT], [("fail_time", "Real", 9.0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
+    terminated = []
+    original_terminate = build.FmuSlave.terminate
+
+    def terminate(self):
+        terminated.append(self.name)
+        return original_terminate(self)
+    monkeypatch.setattr(build.FmuSlave, "terminate", terminate)
+    run(ssp, step_size=0.1)
+    assert terminated == ["src", "f"]  # not g: it is of the FMU that returned fmi2Fatal
+    assert sorted(calls) == [("abandon", "f"), ("abandon", "g"), ("free", "src")]
+    gc.collect()
 
 
 def test_fatal_in_a_worker_leaves_the_same_fmu_in_the_master_to_be_freed(tmp_path, test_fmus,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import pytest
 from fmpy import read_model_description
 from lxml import etree
 
+from orchestrator.errors import SspWarning
 from orchestrator.loader import load
 from scenarios import experiments as ex
 from scenarios import sspfiles
@@ -113,6 +115,19 @@ def test_orchestrator_loads_every_component_connection_and_binding(ssp_package, 
         config.close()
 
 
+def test_every_binding_of_every_ssd_reaches_a_variable(ssp_package):
+    # A name of a binding that matches nothing is only a warning (SSP 1.0 says ignore
+    # it): here it would be a parameter of the thesis silently left at its default.
+    for e in ex.all_experiments():
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", SspWarning)
+            config = load(ssp_package, ssd=e.ssd)
+        try:
+            assert config.warnings == [], e.name
+        finally:
+            config.close()
+
+
 def test_packing_twice_gives_identical_bytes(fmu_dir, tmp_path):
     a = sspfiles.pack(fmu_dir, tmp_path / "a")
     b = sspfiles.pack(fmu_dir, tmp_path / "b")
@@ -162,14 +177,14 @@ def test_scenarios_run_with_an_overridden_beam_stiffness(ssp_package, tmp_path, 
                                rtol=1e-12, atol=1e-12)
     assert np.abs(result["contact.F_contact[3]"]).max() > 1.0  # the beam is loaded
     assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(out),
-                 "--set", "contact.K[9]=1"]) == 2
+                 "--set", "contact.K[9]=1"]) == 1  # an error, as the orchestrator's
     assert "override contact.K[9]=1: contact (resources/BeamContact.fmu) has no variable " \
            "'K[9]'" in capsys.readouterr().err
     # Checked for every chosen experiment before any runs: position control has no
     # controller, so nothing is written.
     fresh = tmp_path / "fresh"
     assert main(["run", "direct_force_fref0", "position_fref0", "--ssp", str(ssp_package),
-                 "--out", str(fresh), "--set", "controller.Kc[1]=0.001"]) == 2
+                 "--out", str(fresh), "--set", "controller.Kc[1]=0.001"]) == 1
     err = capsys.readouterr().err
     assert "position_fref0: override controller.Kc[1]=0.001: 'controller.Kc[1]': no element " \
            "or system connector of that name" in err
