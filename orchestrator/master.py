@@ -188,18 +188,34 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
     return selected
 
 
-def _chain(calls: list[Callable]) -> Callable | None:
+def _chain(calls: list[Callable], names: list[str] | None = None) -> Callable | None:
     """One callable for several transfers of one component (None when there is none);
-    it returns the worst status of the calls (0 for calls that return None)."""
+    it returns the worst status of the calls (0 for calls that return None), stopping
+    at the first above fmi2Warning (FMI 2.0 allows no further call after fmi2Error or
+    fmi2Fatal but a few): its ``failed`` attribute then names that call's FMI function
+    (``names[k]``), as a worker reports it."""
     if not calls:
         return None
     if len(calls) == 1:
         return calls[0]
 
     def all_of() -> int:
-        return max(call() or 0 for call in calls)
+        worst = 0
+        for k, call in enumerate(calls):
+            status = call() or 0
+            if status > 1:
+                all_of.failed = names[k] if names else None
+                return status
+            worst = max(worst, status)
+        return worst
 
+    all_of.failed = None
     return all_of
+
+
+def _failed_name(call: Callable, function: str) -> str:
+    """The FMI function a failed call of :func:`_chain` names, else ``function``."""
+    return getattr(call, "failed", None) or function
 
 
 #: A request to end the run at the next chunk of steps (see :func:`request_stop`).
@@ -485,9 +501,12 @@ class Master:
                 if self._values_b is not None:
                     getters_b.append(slave.getter(
                         kind, value_vrs, self._values_b[kind][slots[0]:slots[-1] + 1]))
-            port = _Port(name, sequence(gathers), _chain(setters), slave.stepper(),
-                         _chain(getters), input_views, setters, getters,
-                         sequence(gathers_b), _chain(getters_b), getters_b, remote_gathers,
+            set_names = [f"fmi2Set{kind}" for kind in self._feeds[name]]
+            get_names = [f"fmi2Get{kind}" for kind in self._reads[name]]
+            port = _Port(name, sequence(gathers), _chain(setters, set_names), slave.stepper(),
+                         _chain(getters, get_names), input_views, setters, getters,
+                         sequence(gathers_b), _chain(getters_b, get_names), getters_b,
+                         remote_gathers,
                          _call_name("fmi2Set", list(self._feeds[name])),
                          _call_name("fmi2Get", list(self._reads[name])))
             self._ports[name] = port
@@ -563,7 +582,16 @@ class Master:
         except Exception as exc:  # a Python slave may raise anything
             self._raised(component, function, exc, time)
         if status is not None and status > 1:
-            self._fail(component, function, status, time)
+            self._fail(component, _failed_name(call, function), status, time)
+
+    def _name_of(self, call: Callable) -> tuple[str, str]:
+        """Component and FMI function of a call of the stepping loops (after it failed)."""
+        component, function = self._names[id(call)]
+        return component, _failed_name(call, function)
+
+    def _fail_call(self, call: Callable, status: int, time: float) -> None:
+        """:meth:`_fail` for a call of the stepping loops."""
+        self._fail(*self._name_of(call), status, time)
 
     def _fill_from(self, values: dict[str, np.ndarray], time: float) -> np.ndarray:
         row = self.row
@@ -862,15 +890,15 @@ class Master:
                 for f in setters:
                     status = f()
                     if status > 1:
-                        self._fail(*names[id(f)], status, t)
+                        self._fail_call(f, status, t)
                 for f in steppers:
                     status = f(t, h, 1)
                     if status > 1:
-                        self._fail(*names[id(f)], status, t)
+                        self._fail_call(f, status, t)
                 for f in getters:
                     status = f()
                     if status > 1:
-                        self._fail(*names[id(f)], status, t + h)
+                        self._fail_call(f, status, t + h)
                 row = fill(t0 + (k + 1) * h)
                 for f in observe:
                     f(row)
@@ -1013,21 +1041,21 @@ class Master:
                     for f in setters:
                         status = f()
                         if status > 1:
-                            failures.append(self._failure("status", *names[id(f)], status,
+                            failures.append(self._failure("status", *self._name_of(f), status,
                                                           t, h))
                             break
                     else:
                         for f in steppers:
                             status = f(t, h, 1)
                             if status > 1:
-                                failures.append(self._failure("status", *names[id(f)],
+                                failures.append(self._failure("status", *self._name_of(f),
                                                               status, t, h))
                                 break
                         else:
                             for f in getters:
                                 status = f()
                                 if status > 1:
-                                    failures.append(self._failure("status", *names[id(f)],
+                                    failures.append(self._failure("status", *self._name_of(f),
                                                                   status, t, h))
                                     break
                 except Exception as exc:  # a Python slave raised inside its call
@@ -1068,14 +1096,16 @@ class Master:
                     if setter is not None:
                         status = setter()
                         if status > 1:
-                            self._fail(name, self._ports[name].set_name, status, t)
+                            self._fail(name, _failed_name(setter, self._ports[name].set_name),
+                                       status, t)
                     status = stepper(t, h, 1)
                     if status > 1:
                         self._fail(name, "fmi2DoStep", status, t)
                     if getter is not None:
                         status = getter()
                         if status > 1:
-                            self._fail(name, self._ports[name].get_name, status, t + h)
+                            self._fail(name, _failed_name(getter, self._ports[name].get_name),
+                                       status, t + h)
                 stage = None
                 row = fill(t0 + (k + 1) * h)
                 for f in observe:

@@ -305,3 +305,23 @@ def test_a_repeated_log_line_is_shown_once_with_its_count():
     assert text == ("component 'f': failed\nFMU log:\n  [fmi2Warning] f: w [19 times]\n"
                     "  [fmi2Error] f: e")
     assert SimulationError("x", log=log).log == log  # the log itself is kept whole
+
+
+def test_a_chain_of_transfers_stops_at_the_first_failure_and_names_it():
+    # FMI 2.0: after fmi2Error or fmi2Fatal only a few calls are allowed; the name is the
+    # FMI function that failed, as a worker reports it.
+    from orchestrator.master import _chain, _failed_name
+
+    called = []
+
+    def call(k, status):
+        def f():
+            called.append(k)
+            return status
+        return f
+    chain = _chain([call(0, 1), call(1, 3), call(2, 0)], ["fmi2SetReal", "fmi2SetInteger",
+                                                          "fmi2SetBoolean"])
+    assert chain() == 3 and called == [0, 1]
+    assert _failed_name(chain, "fmi2SetReal/Integer/Boolean") == "fmi2SetInteger"
+    ok = _chain([call(0, 1), call(1, 0)], ["fmi2GetReal", "fmi2GetInteger"])
+    assert ok() == 1 and _failed_name(ok, "fmi2GetReal/Integer") == "fmi2GetReal/Integer"
