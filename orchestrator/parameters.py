@@ -171,8 +171,12 @@ def _did_you_mean(flat: Flat, name: str) -> str:
     return f" (names are relative to the top-level system: {shown}?)"
 
 
-#: The reason :func:`_targets` gives for a name that matches nothing (the identical object).
-_NO_MATCH = "no element or system connector of that name"
+class _NoMatch(str):
+    """The reason :func:`_targets` gives for a name that matches nothing (a warning for a
+    package's binding, not a problem)."""
+
+
+_NO_MATCH = _NoMatch("no element or system connector of that name")
 
 
 def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
@@ -362,7 +366,7 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                 if depth < 0:  # an override: names are the user's, not a binding's
                     problems.append(f"{where}: {name!r}: {targets} in system {scope!r}"
                                     f"{_did_you_mean(flat, name)}")
-                elif targets is _NO_MATCH:
+                elif isinstance(targets, _NoMatch):
                     flat.warnings.append(f"{where}: parameter {name!r} bound at {scope!r} "
                                          f"matches no element or system connector: the "
                                          f"binding of it is ignored")
