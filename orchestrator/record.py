@@ -26,6 +26,7 @@ as an :class:`~orchestrator.errors.SspError` at the next block or at
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -103,26 +104,31 @@ def failure(exc, rows, last):
 
 
 def serve(path, width, block):
+    # Started before the run's first row, it opens the file when the first block comes:
+    # the master has written the header by then (and wrote nothing when no row came).
     row_bytes = 8 * width
     source = sys.stdin.buffer
-    rows, last = 0, None
-    out = open(path, "a", encoding="utf-8", newline="")
-    good = out.buffer.tell()
+    rows, last, out, good = 0, None, None, 0
     try:
         while True:
             data = source.read(row_bytes * block)
             if not data:
                 break
+            if out is None:
+                out = open(path, "a", encoding="utf-8", newline="")
+                good = out.buffer.tell()
             values = memoryview(data)[:len(data) - len(data) % row_bytes].cast("d").tolist()
             out.write(format_rows(values, width))
             out.flush()
             good = out.buffer.tell()
             rows += len(values) // width
             last = values[-width] if values else last
-        out.close()
+        if out is not None:
+            out.close()
     except OSError as exc:  # a full disk, a file size limit
         try:
-            out.close()
+            if out is not None:
+                out.close()
         except OSError:
             pass
         cut_back(path, good)
@@ -210,9 +216,20 @@ class CsvObserver:
         self._width = len(columns)
         self._buffer = np.empty((min(self.block, max(n_rows, 1)), self._width))
         self._count = 0
+        if self._use_process(n_rows):
+            # Started now, so that it is up when the first block comes (a block is larger
+            # than a pipe's buffer: the master would wait for it); it opens the file then.
+            try:
+                self._process = spawn_deaf(  # a Ctrl-C to the group is the master's
+                    [sys.executable, "-I", "-c", WRITER_SOURCE, str(self.path),
+                     str(self._width), str(len(self._buffer))],
+                    stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+            except OSError as exc:
+                raise SspError(f"cannot start the writer process of the results file "
+                               f"{self.path}: {exc}") from exc
 
     def _begin(self) -> None:
-        """Replace the file by the header; start the writer process if one is used."""
+        """Replace the file by the header (the writer process appends the rows)."""
         self._begun = True
         try:
             self._file = open(self.path, "w", encoding="utf-8", newline="")  # noqa: SIM115
@@ -226,17 +243,9 @@ class CsvObserver:
             self._abandon_file()
             raise SspError(f"writing the results file {self.path} failed: "
                            f"{exc.strerror or exc}") from None
-        if self._use_process(self._n_rows):
+        if self._process is not None:
             self._file.close()
             self._file = None
-            try:
-                self._process = spawn_deaf(  # a Ctrl-C to the group is the master's
-                    [sys.executable, "-I", "-c", WRITER_SOURCE, str(self.path),
-                     str(self._width), str(len(self._buffer))],
-                    stdin=subprocess.PIPE, stderr=subprocess.PIPE)
-            except OSError as exc:
-                raise SspError(f"cannot start the writer process of the results file "
-                               f"{self.path}: {exc}") from exc
 
     def _use_process(self, n_rows: int) -> bool:
         if self.writer == "inline":
@@ -306,6 +315,9 @@ class CsvObserver:
         """Write what is buffered, close the file or wait for the writer (idempotent).
         Without a single row, a file the run created is removed again."""
         if not self._begun:
+            if self._process is not None:  # it had nothing to write and wrote nothing
+                with contextlib.suppress(SspError):
+                    self._stop_process()
             if self._created:
                 self._created = False
                 try:
