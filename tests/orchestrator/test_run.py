@@ -153,6 +153,19 @@ def test_a_failed_terminate_is_reported_in_the_log_and_the_rows_kept(tmp_path, t
     assert "deliberate failure of fmi2Terminate" in log[-1]
 
 
+def teardown_calls(monkeypatch, *methods: str) -> list[tuple[str, str]]:
+    """``(method, component)`` of every call of ``methods`` of this process's FmuSlaves."""
+    calls = []
+    for method in methods:
+        original = getattr(build.FmuSlave, method)
+
+        def spy(self, original=original, method=method):
+            calls.append((method, self.name))
+            return original(self)
+        monkeypatch.setattr(build.FmuSlave, method, spy)
+    return calls
+
+
 def test_an_fmu_whose_terminate_was_fatal_is_abandoned_not_freed(tmp_path, test_fmus,
                                                                   monkeypatch):
     # FMI 2.0, 2.1.3: after fmi2Fatal no function of the FMU may be called, fmi2FreeInstance
@@ -160,28 +173,17 @@ def test_an_fmu_whose_terminate_was_fatal_is_abandoned_not_freed(tmp_path, test_
     # collection). Every instance of it in the process is left alone.
     import gc
 
-    calls = []
-    for method in ("free", "abandon"):
-        original = getattr(build.FmuSlave, method)
-
-        def spy(self, original=original, method=method):
-            calls.append((method, self.name))
-            original(self)
-        monkeypatch.setattr(build.FmuSlave, method, spy)
+    calls = teardown_calls(monkeypatch, "free", "abandon", "terminate")
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("mode", "Integer", 4)]),
              ("g", "Fail", [IN, OUT], [("fail_time", "Real", 9.0)])]
     ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
-    terminated = []
-    original_terminate = build.FmuSlave.terminate
-
-    def terminate(self):
-        terminated.append(self.name)
-        return original_terminate(self)
-    monkeypatch.setattr(build.FmuSlave, "terminate", terminate)
     run(ssp, step_size=0.1)
-    assert terminated == ["src", "f"]  # not g: it is of the FMU that returned fmi2Fatal
-    assert sorted(calls) == [("abandon", "f"), ("abandon", "g"), ("free", "src")]
+    # g is not terminated: it is of the FMU that returned fmi2Fatal.
+    assert [c for c in calls if c[0] == "terminate"] == [("terminate", "src"),
+                                                         ("terminate", "f")]
+    assert sorted(c for c in calls if c[0] != "terminate") == [
+        ("abandon", "f"), ("abandon", "g"), ("free", "src")]
     gc.collect()
 
 
@@ -189,14 +191,7 @@ def test_fatal_in_a_worker_leaves_the_same_fmu_in_the_master_to_be_freed(tmp_pat
                                                                         monkeypatch):
     # FMI 2.0, 2.1.3: fmi2Fatal corrupts every instance of the FMU in its process; the
     # master's own instance of the same FMU is another process's copy of it.
-    calls = []
-    for method in ("free", "abandon"):
-        original = getattr(build.FmuSlave, method)
-
-        def spy(self, original=original, method=method):
-            calls.append((method, self.name))
-            original(self)
-        monkeypatch.setattr(build.FmuSlave, method, spy)
+    calls = teardown_calls(monkeypatch, "free", "abandon")
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
              ("g", "Fail", [IN, OUT], [("fail_time", "Real", 9.0)])]
