@@ -136,9 +136,17 @@ def load_package(package: Package, ssd: str | None = None,
         raise SystemStructureError(problems + wrong, f"{package.source} ({path.name})", what)
     experiment = _experiment(doc, flat)
     config = build_config(flat, conns, values, experiment)
-    for text in config.warnings:
+    for text in config.warnings[:MAX_WARNINGS]:
         warnings.warn(text, SspWarning, stacklevel=2)
+    if len(config.warnings) > MAX_WARNINGS:
+        warnings.warn(f"... and {len(config.warnings) - MAX_WARNINGS} more (all in "
+                      f"SystemConfig.warnings)", SspWarning, stacklevel=2)
     return config
+
+
+#: SspWarnings issued per load; the rest are counted (a package may bind thousands of
+#: names that match nothing).
+MAX_WARNINGS = 20
 
 
 def load(path: str | os.PathLike, ssd: str | None = None,

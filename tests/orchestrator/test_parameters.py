@@ -261,6 +261,15 @@ def test_names_that_match_nothing_are_ignored_with_a_warning(make_package):
     assert sorted(str(c.message) for c in caught) == sorted(expected)
 
 
+def test_thousands_of_unmatched_names_give_twenty_warnings_and_a_count(make_package):
+    names = [real(f"nope{k}", 1.0) for k in range(2000)]
+    text = w.ssd(w.system("root", [gain("g", inline(*names))]))
+    with pytest.warns(SspWarning) as caught:
+        config = load(make_package({"SystemStructure.ssd": text}, fmus=["Gain"]))
+    assert len(config.warnings) == 2000 and len(caught) == 21
+    assert str(caught[-1].message) == "... and 1980 more (all in SystemConfig.warnings)"
+
+
 def test_incompatible_unit_of_a_parameter_value(make_package, gain_in_m):
     text = w.ssd(w.system("root", [w.component("g", R + "GainM.fmu", params=w.bindings(
         inline(real("k", 1.0, unit="s"))))]), unit_defs=UNITS)
