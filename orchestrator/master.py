@@ -75,13 +75,14 @@ from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, STEP_B, Worke
 from orchestrator.transfer import GatherSpec, gather_call, sequence
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
-#: Order of the phases of a Jacobi step, for reporting the first failure of a step.
-_PHASES = {"fmi2Set": 0, "fmi2DoStep": 1, "fmi2Get": 2}
+LOOP_MODES = ("error", "iterate")
+TYPES = ("Real", "Integer", "Boolean")
 
 
 def _phase(function: str) -> int:
-    """Of ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal/Integer`` ...: 0, 1 or 2."""
-    return _PHASES[function[:10] if function.startswith("fmi2DoStep") else function[:7]]
+    """Order of the phases of a Jacobi step (set, step, get), for reporting the first
+    failure of a step: ``fmi2SetReal`` 0, ``fmi2DoStep`` 1, ``fmi2GetReal/Integer`` 2."""
+    return 1 if function == "fmi2DoStep" else 0 if function.startswith("fmi2Set") else 2
 
 
 def _home(slave) -> tuple:
@@ -93,8 +94,6 @@ def _home(slave) -> tuple:
 def _call_name(prefix: str, kinds) -> str:
     """``fmi2SetReal`` for one type, ``fmi2SetReal/Integer`` for the calls of several."""
     return prefix + "/".join(kinds) if kinds else prefix + "*"
-LOOP_MODES = ("error", "iterate")
-TYPES = ("Real", "Integer", "Boolean")
 
 
 class Slave(Protocol):
@@ -1096,16 +1095,14 @@ class Master:
                     if setter is not None:
                         status = setter()
                         if status > 1:
-                            self._fail(name, _failed_name(setter, self._ports[name].set_name),
-                                       status, t)
+                            self._fail_call(setter, status, t)
                     status = stepper(t, h, 1)
                     if status > 1:
                         self._fail(name, "fmi2DoStep", status, t)
                     if getter is not None:
                         status = getter()
                         if status > 1:
-                            self._fail(name, _failed_name(getter, self._ports[name].get_name),
-                                       status, t + h)
+                            self._fail_call(getter, status, t + h)
                 stage = None
                 row = fill(t0 + (k + 1) * h)
                 for f in observe:
@@ -1139,27 +1136,31 @@ class Master:
             Problems met on the way (a terminate that failed or raised), for the report.
         """
         problems: list[str] = []
-        interrupt = None  # a KeyboardInterrupt: every slave is freed first, then it goes on
-        stages = [self._terminate_one, None, self._free_one]
-        for stage in stages:
-            if stage is None:
-                if before_free is not None:
-                    try:
-                        before_free()
-                    except Exception as exc:  # noqa: BLE001 - teardown goes on
-                        problems.append(f"collecting the FMUs' messages raised {exc!r}")
-                continue
-            fatal = {_home(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
-            for name, slave in self.slaves.items():
-                try:
-                    stage(name, slave, fatal, problems)
-                except Exception as exc:  # teardown goes on whatever a slave does
-                    problems.append(f"component {name!r}: teardown raised {exc!r}")
-                except BaseException as exc:  # noqa: BLE001 - re-raised after the others
-                    interrupt = interrupt or exc
+        fatal = {_home(self.slaves[n]) for n, st in self._state.items() if st == "fatal"}
+        interrupt = self._each(self._terminate_one, fatal, problems)
+        if before_free is not None:
+            try:
+                before_free()
+            except Exception as exc:  # noqa: BLE001 - teardown goes on
+                problems.append(f"collecting the FMUs' messages raised {exc!r}")
+        freeing = self._each(self._free_one, fatal, problems)  # also after an interrupt
+        interrupt = interrupt or freeing
         if interrupt is not None:
             raise interrupt
         return problems
+
+    def _each(self, stage: Callable, fatal: set, problems: list[str]) -> BaseException | None:
+        """``stage(name, slave, fatal, problems)`` for every slave, whatever one raises;
+        returns a KeyboardInterrupt (or other BaseException) met, for :meth:`close`."""
+        interrupt = None
+        for name, slave in self.slaves.items():
+            try:
+                stage(name, slave, fatal, problems)
+            except Exception as exc:  # teardown goes on whatever a slave does
+                problems.append(f"component {name!r}: teardown raised {exc!r}")
+            except BaseException as exc:  # noqa: BLE001 - re-raised after the others
+                interrupt = interrupt or exc
+        return interrupt
 
     def _terminate_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
         """``fmi2Terminate`` where allowed (:meth:`close`); a Fatal one marks the FMU."""

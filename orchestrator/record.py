@@ -198,7 +198,6 @@ class CsvObserver:
         self._width = 1
         self.rows_written = 0
         self._columns: Sequence[str] = ()
-        self._n_rows = 0
         self._begun = False
         self._created = False
         self._good = 0  # bytes of the file up to its last complete row
@@ -212,7 +211,7 @@ class CsvObserver:
         except OSError as exc:
             raise SspError(f"cannot write the results file {self.path}: {exc.strerror}") from exc
         self._created = not existed
-        self._columns, self._n_rows = list(columns), n_rows
+        self._columns = list(columns)
         self._width = len(columns)
         self._buffer = np.empty((min(self.block, max(n_rows, 1)), self._width))
         self._count = 0

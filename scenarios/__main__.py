@@ -195,7 +195,8 @@ def _command(args, overrides: dict) -> int:
             exc.experiment = e.name  # for main's message
             raise
     if args.command == "all":
-        print(f"summary: {write_summary(results, args.out / 'summary.csv')}")
+        in_order = {e.name: results[e.name] for e in chosen}  # the figures' order
+        print(f"summary: {write_summary(in_order, args.out / 'summary.csv')}")
     return 0
 
 

@@ -106,19 +106,32 @@ def _enumerated_typed(fmu) -> bytes:
     return out.getvalue()
 
 
-def enum_package(tmp_path, test_fmus, transformation, offset=1):
-    """t1.i_out (= offset: the item of that value) -> t2.i_in, both of enumeration Mode."""
+def enum_fmu(tmp_path, test_fmus):
+    """The package files of :func:`_enumerated_typed`, as ``resources/T.fmu``."""
     fmu = tmp_path / "TypedEnum.fmu"
     fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
-    def typed(name, params=""):
-        return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
-                           w.connector("i_out", "output", None), params=params)
-    t1 = typed("t1", w.bindings(w.binding(values=w.parameter_set(
-        w.parameter("offset", "Integer", offset)))))
-    text = w.ssd(w.system("top", [t1, typed("t2")],
+    return {"resources/T.fmu": fmu}
+
+
+def typed_enum(name, params=""):
+    """A component of ``resources/T.fmu`` (:func:`enum_fmu`) with connectors i_in, i_out."""
+    return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
+                       w.connector("i_out", "output", None), params=params)
+
+
+def with_offset(offset):
+    """Bindings of Typed's Integer parameter ``offset``."""
+    return w.bindings(w.binding(values=w.parameter_set(w.parameter("offset", "Integer",
+                                                                   offset))))
+
+
+def enum_package(tmp_path, test_fmus, transformation, offset=1):
+    """t1.i_out (= offset: the item of that value) -> t2.i_in, both of enumeration Mode."""
+    text = w.ssd(w.system("top", [typed_enum("t1", with_offset(offset)), typed_enum("t2")],
                           [w.connection("t1.i_out", "t2.i_in", transformation)]),
                  stop=0.2, step_annotation=0.1)
-    return w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+    return w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text,
+                                            **enum_fmu(tmp_path, test_fmus)})
 
 
 @pytest.mark.parametrize("offset,expected", [(1, 2), (2, 7), (7, 7)])
@@ -193,22 +206,15 @@ def test_a_map_problem_is_named_at_the_hop_that_holds_the_map(tmp_path, test_fmu
 def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, test_fmus,
                                                                    declared):
     # FMI enumerations are integers: an Integer system connector may carry one; a
-    # Boolean one may not.
-    fmu = tmp_path / "TypedEnum.fmu"
-    fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
-
-    def typed(name, params=""):
-        return w.component(name, "resources/T.fmu", w.connector("i_in", "input", None),
-                           w.connector("i_out", "output", None), params=params)
-    # t1 puts out item high (2), which t2 passes on: what arrives went through S.
-    t1 = typed("t1", w.bindings(w.binding(values=w.parameter_set(
-        w.parameter("offset", "Integer", 2)))))
-    text = w.ssd(w.system("top", [t1, typed("t2")],
+    # Boolean one may not. t1 puts out item high (2), which t2 passes on: what arrives
+    # went through S.
+    text = w.ssd(w.system("top", [typed_enum("t1", with_offset(2)), typed_enum("t2")],
                           [w.connection("t1.i_out", "S"), w.connection("S", "t2.i_in")],
                           [w.connector("S", "inout", declared).replace(
                               "<ssc:Enumeration", '<ssc:Enumeration name="Mode"')]),
                  stop=0.2, step_annotation=0.1)
-    ssp = w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+    ssp = w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text,
+                                           **enum_fmu(tmp_path, test_fmus)})
     if declared == "Boolean":
         with pytest.raises(SystemStructureError, match=r"t1\.i_out -> S: system connector "
                                                        r"declared Boolean carries Enumeration "
@@ -221,14 +227,13 @@ def test_an_enumeration_passes_a_system_connector_declared_integer(tmp_path, tes
 def _enum_parameter(tmp_path, test_fmus, value, transformation):
     """Typed of enumeration Mode (low 1, high 2, off 7) with i_in's start value bound to
     the Enumeration ``value`` through a ParameterMapping holding ``transformation``."""
-    fmu = tmp_path / "TypedEnum.fmu"
-    fmu.write_bytes(_enumerated_typed(test_fmus["Typed"]))
     mapping = w.parameter_mapping(w.mapping_entry("mode", "i_in", transformation))
     t = w.component("t", "resources/T.fmu", w.connector("i_out", "output", None),
                     params=w.bindings(w.binding(values=w.parameter_set(
                         w.parameter("mode", "Enumeration", value)), mapping=mapping)))
     text = w.ssd(w.system("top", [t]), stop=0.1, step_annotation=0.1)
-    return w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text, "resources/T.fmu": fmu})
+    return w.write_ssp(tmp_path / "p.ssp", {"SystemStructure.ssd": text,
+                                            **enum_fmu(tmp_path, test_fmus)})
 
 
 @pytest.mark.parametrize("value,transformation,expected", [

@@ -213,29 +213,20 @@ def test_a_stale_retire_and_an_interrupted_claim_leave_no_worker_astray(workers,
     assert_all_ended(workers, kept=False)
 
 
-def test_a_worker_that_gave_up_an_instance_is_not_used_again(tmp_path, test_fmus, workers):
-    # f (in the worker) returns fmi2Fatal: every instance of its FMU in that process is
-    # given up unfreed, g's there too, and that worker is not kept.
+@pytest.mark.parametrize("f_in,kept", [(1, False), (0, True)])
+def test_fatal_gives_up_the_fmus_instances_in_its_own_process_only(tmp_path, test_fmus,
+                                                                   workers, f_in, kept):
+    # f returns fmi2Fatal; g is another instance of its FMU, in the worker. FMI 2.0, 2.1.3:
+    # fmi2Fatal corrupts the FMU's instances in its process. With f in the worker, g is
+    # given up unfreed there too and that worker is not kept; with f in this process, g
+    # lives in another address space, is freed normally, and the worker is kept.
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
              ("g", "Fail", [IN, OUT], [("fail_time", "Real", 100.0), ("mode", "Integer", 0)])]
     ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
     with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
-        run(ssp, step_size=0.1, jobs=2, placement={"f": 1, "src": 0, "g": 1})
-    assert_all_ended(workers, kept=False)
-
-
-def test_fatal_in_this_process_leaves_the_workers_instances_of_the_fmu_alone(
-        tmp_path, test_fmus, workers):
-    # FMI 2.0, 2.1.3: fmi2Fatal corrupts the FMU's instances in its process; the worker's
-    # instance lives in another address space, is freed normally, and the worker kept.
-    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
-             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 1)]),
-             ("g", "Fail", [IN, OUT], [("fail_time", "Real", 100.0), ("mode", "Integer", 0)])]
-    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("src.y", "g.u")])
-    with pytest.raises(SimulationError, match="component 'f': fmi2DoStep returned fmi2Fatal"):
-        run(ssp, step_size=0.1, jobs=2, placement={"f": 0, "src": 0, "g": 1})
-    assert_all_ended(workers, kept=True)
+        run(ssp, step_size=0.1, jobs=2, placement={"f": f_in, "src": 0, "g": 1})
+    assert_all_ended(workers, kept=kept)
 
 
 def test_failed_creations_report_the_first_in_component_order(tmp_path, test_fmus, workers):
