@@ -237,6 +237,16 @@ def extract_fmu(fmu: str | Path, directory: str | Path) -> Path:
 
 _LOG_LISTS: dict[int, deque[str]] = {}
 _LOG_KEYS = itertools.count(1)
+#: Also called with each message line of our instances (see :func:`mirror_log`).
+_log_mirror: Callable[[str], None] | None = None
+
+
+def mirror_log(write: Callable[[str], None] | None) -> None:
+    """Call ``write(line)`` with every message of this process's instances as it arrives,
+    besides keeping it in their ``messages`` (None: stop). A worker process copies them
+    to memory its master reads should the worker crash."""
+    global _log_mirror
+    _log_mirror = write
 
 
 def _log_message(env, instance_name, status, category, message) -> None:
@@ -248,6 +258,8 @@ def _log_message(env, instance_name, status, category, message) -> None:
     target = _LOG_LISTS.get(key)
     if target is not None:
         target.append(line)
+        if _log_mirror is not None:
+            _log_mirror(line)
     else:  # fmpy's proxy keeps one Python logger per process: serve fmpy's own FMUs too
         printLogMessage(env, instance_name, status, category, message)
 

@@ -36,7 +36,8 @@ several processes, each is marked failed (an fmi2Fatal one is then abandoned, no
 freed) and the first in the sequential step's order (set, step, get; component order)
 is reported. A worker that dies (a crash in an FMU) ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming its components, how it ended and
-the step; the rows before are kept. Workers ignore SIGINT and SIGTERM from their start
+the step, with the last lines its FMUs logged (kept in memory it shares with the master,
+:class:`LogTail`); the rows before are kept. Workers ignore SIGINT and SIGTERM from their start
 (:func:`orchestrator.process.spawn_deaf`): the master's stop request ends the run and
 then the workers;
 a step still running when a second Ctrl-C cuts the loop gets :data:`_TEARDOWN_TIMEOUT`
@@ -74,7 +75,14 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.build import _LIVE, BUFFER_DTYPES, FMI2_FATAL, FmuSlave, fmu_identity
+from orchestrator.build import (
+    _LIVE,
+    BUFFER_DTYPES,
+    FMI2_FATAL,
+    FmuSlave,
+    fmu_identity,
+    mirror_log,
+)
 from orchestrator.errors import SimulationError, SspError
 from orchestrator.process import ignore_master_signals, spawn_deaf
 from orchestrator.transfer import gather_call
@@ -87,6 +95,10 @@ __all__ = ["WorkerPool", "close_idle_pools", "ProxySlave", "RemoteCall", "Worker
 _SEQ, _CMD, _DONE, _STATUS, _INDEX = range(5)
 _T, _H = 6, 7
 _CONTROL_BYTES = 64
+#: Bytes of a worker's FMU log kept, after its control block in the same shared mapping,
+#: for the master to quote when the worker crashes (:class:`LogTail`).
+_LOG_TAIL_BYTES = 16 * 1024
+_MAPPED_BYTES = _CONTROL_BYTES + 8 + _LOG_TAIL_BYTES
 #: Commands: a step reading the first value buffer (writing the second), leave the
 #: stepping loop, a step reading the second buffer (see Master._run_parallel).
 STEP, _LEAVE, STEP_B = 1, 2, 3
@@ -215,6 +227,53 @@ _FMI_NAMES = {"setup_experiment": "fmi2SetupExperiment",
               "terminate": "fmi2Terminate", "set_values": "fmi2Set* (parameters)"}
 
 
+class LogTail:
+    """The last lines of a log, in ``buffer`` (a mapping another process may share).
+
+    Layout: the number of bytes ever written (int64), then a ring of the rest of the
+    buffer holding the last of them, one line each, ``\n``-terminated. A worker writes
+    each message of its FMUs as it arrives (:func:`orchestrator.build.mirror_log`), so
+    its master can read them after the worker crashed, the messages since its last
+    request included. A line longer than a quarter of the ring is cut.
+    """
+
+    def __init__(self, buffer: mmap.mmap, offset: int):
+        self.buffer = buffer
+        self.start = offset + 8
+        self.size = len(buffer) - self.start
+        self.written = memoryview(buffer)[offset:offset + 8].cast("q")
+
+    def write(self, line: str) -> None:
+        data = line.replace("\n", " ").encode("utf-8", "replace")[:self.size // 4] + b"\n"
+        total = self.written[0]
+        at = total % self.size
+        first = min(len(data), self.size - at)
+        self.buffer[self.start + at:self.start + at + first] = data[:first]
+        if first < len(data):
+            self.buffer[self.start:self.start + len(data) - first] = data[first:]
+        self.written[0] = total + len(data)
+
+    def lines(self, since: int = 0) -> list[str]:
+        """The lines kept of those written after ``since`` bytes (a line the ring has
+        partly overwritten is left out)."""
+        total = self.written[0]
+        begin = max(since, total - self.size)
+        if begin >= total:
+            return []
+        at, end = begin % self.size, total % self.size
+        if at < end:
+            data = self.buffer[self.start + at:self.start + end]
+        else:
+            data = (self.buffer[self.start + at:self.start + self.size]
+                    + self.buffer[self.start:self.start + end])
+        if begin > since:  # the ring overwrote the start of this line
+            data = data[data.find(b"\n") + 1:]
+        return data.decode("utf-8", "replace").splitlines()
+
+    def release(self) -> None:
+        self.written.release()
+
+
 class _Worker:
     """One worker process: its socket, its control block and its components.
 
@@ -239,7 +298,7 @@ class _Worker:
         self.dead: str | None = None
         self.process = None
         ours, theirs = socket.socketpair()
-        control = _shared_fd(_CONTROL_BYTES, "orchestrator_control")
+        control = _shared_fd(_MAPPED_BYTES, "orchestrator_control")
         try:
             root = str(Path(__file__).resolve().parent.parent)
             env = dict(os.environ)
@@ -251,7 +310,7 @@ class _Worker:
             self.process = spawn_deaf(
                 [sys.executable, "-c", code], pass_fds=(theirs.fileno(), control),
                 stdin=subprocess.DEVNULL, env=env)
-            self._map = mmap.mmap(control, _CONTROL_BYTES)
+            self._map = mmap.mmap(control, _MAPPED_BYTES)
             self.conn = Connection(ours.detach())
         except BaseException:
             ours.close()
@@ -262,8 +321,10 @@ class _Worker:
         finally:
             theirs.close()
             os.close(control)
-        self.ints = memoryview(self._map).cast("q")
-        self.floats = memoryview(self._map).cast("d")
+        self.ints = memoryview(self._map)[:_CONTROL_BYTES].cast("q")
+        self.floats = memoryview(self._map)[:_CONTROL_BYTES].cast("d")
+        self.log = LogTail(self._map, _CONTROL_BYTES)
+        self.log_since = 0  # where the log of the current run starts
 
     # -- requests -----------------------------------------------------------------------
     def send(self, *message) -> None:
@@ -371,7 +432,8 @@ class _Worker:
         names = ", ".join(repr(c) for c in self.components) or "none"
         error = SimulationError(f"worker process {self.index} (components {names}) "
                                 f"{self.dead}{during}", component=self.components[0]
-                                if self.components else None, time=time)
+                                if self.components else None, time=time,
+                                log=self.log.lines(self.log_since))
         error.components = list(self.components)
         error.annotated = bool(during)
         return error
@@ -485,6 +547,7 @@ class _Worker:
             self.conn.close()
             self.ints.release()
             self.floats.release()
+            self.log.release()
             self._map.close()
 
 
@@ -549,6 +612,7 @@ class WorkerPool:
             try:
                 for worker in pool.workers:
                     worker.request("claim", timeout=_EXIT_TIMEOUT)
+                    worker.log_since = worker.log.written[0]
             except (SimulationError, WorkerError):  # it died meanwhile
                 pool.close()
                 continue
@@ -832,10 +896,11 @@ def worker_main(conn_fd: int, control_fd: int, master: int) -> None:
     if os.getppid() != master:  # the master died before that
         os._exit(1)
     conn = Connection(conn_fd)
-    control = mmap.mmap(control_fd, _CONTROL_BYTES)
+    control = mmap.mmap(control_fd, _MAPPED_BYTES)
     os.close(control_fd)
-    state = _WorkerState(conn, memoryview(control).cast("q"), memoryview(control).cast("d"),
-                         master)
+    mirror_log(LogTail(control, _CONTROL_BYTES).write)
+    block = memoryview(control)[:_CONTROL_BYTES]
+    state = _WorkerState(conn, block.cast("q"), block.cast("d"), master)
     status = 0
     try:
         state.serve()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sspwriter as w
 
-from orchestrator import build
+from orchestrator import build, parallel
 from orchestrator.errors import SimulationError
 from orchestrator.record import read_csv
 from orchestrator.run import run
@@ -107,6 +107,30 @@ def test_fmi2warning_lets_the_run_go_on(tmp_path, test_fmus, c_fmu):
     result = run(ssp, step_size=0.1)
     np.testing.assert_allclose(result["c.x"][-1], -1.0, rtol=1e-13)
     assert calls(tmp_path)[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
+
+
+def test_a_crash_in_a_worker_is_reported_with_the_fmus_last_messages(
+        tmp_path, test_fmus, c_fmu):
+    """The message logged in the very call that crashed reaches the error, and only the
+    lines of this run: the first run's warnings stay out of the second run's error."""
+    parallel.close_idle_pools()
+    try:
+        ssp = package(tmp_path, test_fmus, c_fmu, b=-1.0)  # u < 0: a warning each step
+        run(ssp, step_size=0.1, jobs=2, placement={"src": 0, "c": 1})
+        assert parallel._IDLE, "the first run's workers were not kept for the next run"
+        ssp = package(tmp_path, test_fmus, c_fmu,
+                      c_params=(w.parameter("crash_time", "Real", 0.3),))
+        with pytest.raises(SimulationError) as err:
+            run(ssp, step_size=0.1, jobs=2, placement={"src": 0, "c": 1})
+        assert str(err.value).startswith("worker process 1 (components 'c') was killed by "
+                                         "SIGABRT in the step from t = 0.3 s")
+        assert err.value.log == [
+            "[fmi2Error] c: CCounter: crashing in the step at t = 0.3 (crash_time) "
+            "(logStatusError)"]
+        assert "\nFMU log:\n  [fmi2Error] c: CCounter: crashing" in str(err.value)
+    finally:
+        parallel.close_idle_pools()
+    assert build.live_instance_count() == 0
 
 
 def test_the_c_fmu_flags_calls_the_state_machine_forbids(tmp_path, c_fmu):

@@ -6,6 +6,7 @@ same rows to the bit, and a failure gives the same message and keeps the same ro
 
 from __future__ import annotations
 
+import mmap
 import os
 import signal
 import subprocess
@@ -347,6 +348,25 @@ def test_a_worker_that_dies_ends_the_run_naming_its_components(tmp_path, test_fm
     assert err.value.component == "f"
     np.testing.assert_allclose(read_csv(out)["time"], [0.1 * k for k in range(6)], atol=1e-15)
     assert_all_ended(workers, kept=False)
+
+
+def test_the_log_tail_keeps_the_last_whole_lines_of_the_ring():
+    buffer = mmap.mmap(-1, 8 + 8 + 64)  # 8 bytes before it, the count, a 64-byte ring
+    tail = parallel.LogTail(buffer, 8)
+    assert tail.lines() == []
+    tail.write("first")
+    tail.write("two\nlines")  # one line in the tail
+    assert tail.lines() == ["first", "two lines"]
+    assert tail.lines(since=len("first\n")) == ["two lines"]
+    lines = [f"line {k:02d} ü" for k in range(20)]  # 11 bytes each: the ring wraps
+    for line in lines:
+        tail.write(line)
+    kept = tail.lines()
+    assert kept == lines[-len(kept):] and len(kept) == 64 // 11
+    tail.write("x" * 100)  # cut at a quarter of the ring
+    assert tail.lines()[-1] == "x" * 16
+    assert buffer[:8] == bytes(8)  # what lies before the tail is left alone
+    tail.release()
 
 
 def test_a_stop_request_ends_a_parallel_run_keeping_the_rows(tmp_path, test_fmus, workers):

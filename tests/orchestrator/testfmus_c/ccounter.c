@@ -11,7 +11,8 @@
  * It returns fmi2Error (with a logged message) from fmi2SetReal for a u that is NaN or
  * above u_max, from
  * fmi2DoStep for a step starting at or after fail_time, and fmi2Warning (logged) for a
- * negative u. It records every call it gets and flags any call the FMI 2.0 co-simulation
+ * negative u. A step starting at or after crash_time logs an fmi2Error and aborts the
+ * process, as a crash in native code would. It records every call it gets and flags any call the FMI 2.0 co-simulation
  * state machine does not allow in the state it is in; at fmi2FreeInstance it appends that
  * record (one call per line) to the file named by the String parameter trace, if any.
  */
@@ -26,7 +27,7 @@
 
 #define GUID "{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
 
-enum { R_K, R_FAIL_TIME, R_U, R_Y, R_X, R_U_MAX, N_REAL };
+enum { R_K, R_FAIL_TIME, R_U, R_Y, R_X, R_U_MAX, R_CRASH_TIME, N_REAL };
 enum { I_N0, I_COUNT, N_INTEGER };
 enum { B_HOLD, B_IN, B_OUT, N_BOOLEAN };
 enum { S_TRACE, N_STRING };
@@ -111,6 +112,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     c->r[R_K] = 2.0;
     c->r[R_FAIL_TIME] = 1e300;
     c->r[R_U_MAX] = 1e300;
+    c->r[R_CRASH_TIME] = 1e300;
     c->state = INSTANTIATED;
     note(c, "fmi2Instantiate");
     compute(c);
@@ -303,6 +305,12 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
     (void)noSetPrior;
     if (!allowed(c, "fmi2DoStep", S(STEP_COMPLETE))) return fmi2Error;
     note(c, "step %.17g %.17g", t, h);
+    if (t >= c->r[R_CRASH_TIME]) {
+        char msg[128];
+        snprintf(msg, sizeof msg, "CCounter: crashing in the step at t = %g (crash_time)", t);
+        logf_(c, fmi2Error, "logStatusError", msg);
+        abort();
+    }
     if (t >= c->r[R_FAIL_TIME]) {
         char msg[128];
         snprintf(msg, sizeof msg, "CCounter: step at t = %g refused (fail_time)", t);

@@ -65,6 +65,10 @@
       description="file the call record is appended to at fmi2FreeInstance (empty: none)">
       <String start=""/>
     </ScalarVariable>
+    <ScalarVariable name="crash_time" valueReference="6" causality="parameter"
+      variability="fixed" description="fmi2DoStep logs an error and aborts the process from this time on (s)">
+      <Real start="1e300" unit="s"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
