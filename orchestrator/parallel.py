@@ -84,7 +84,7 @@ from orchestrator.build import (
     mirror_log,
 )
 from orchestrator.errors import SimulationError, SspError
-from orchestrator.process import ignore_master_signals, spawn_deaf
+from orchestrator.process import how_ended, ignore_master_signals, spawn_deaf
 from orchestrator.transfer import gather_call
 
 __all__ = ["WorkerPool", "close_idle_pools", "ProxySlave", "RemoteCall", "WorkerError",
@@ -415,12 +415,7 @@ class _Worker:
             code = self.process.wait(timeout=_EXIT_TIMEOUT)
         except subprocess.TimeoutExpired:
             return "stopped answering"
-        if code < 0:
-            try:
-                return f"was killed by {signal.Signals(-code).name}"
-            except ValueError:
-                return f"was killed by signal {-code}"
-        return f"exited with status {code}"
+        return how_ended(code)
 
     def _died(self, during: str = "", time: float | None = None) -> SimulationError:
         if self.dead is None and self.broken and self.process.poll() is None:

@@ -51,6 +51,17 @@ def spawn_deaf(args, **popen_kwargs) -> subprocess.Popen:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
+def how_ended(code: int) -> str:
+    """How a child process ended, from its return code: ``was killed by SIGKILL`` or
+    ``exited with status 1``."""
+    if code < 0:
+        try:
+            return f"was killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"was killed by signal {-code}"
+    return f"exited with status {code}"
+
+
 def ignore_master_signals() -> None:
     """In a child of :func:`spawn_deaf`: ignore SIGINT and SIGTERM, then unblock them."""
     for sig in MASTER_SIGNALS:

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import SspError
-from orchestrator.process import spawn_deaf
+from orchestrator.process import how_ended, spawn_deaf
 
 
 def structured_dtype(columns: Sequence[str]) -> np.dtype:
@@ -270,7 +270,10 @@ class CsvObserver:
             return
         if self._process is not None:
             try:
+                # Flushed: a block smaller than the pipe's buffer would wait in it for
+                # the next one (rows lost should this process crash).
                 self._process.stdin.write(memoryview(self._buffer[:count]).cast("B"))
+                self._process.stdin.flush()
             except OSError:
                 self._stop_process()
             self.rows_written += count
@@ -307,8 +310,29 @@ class CsvObserver:
         error = process.stderr.read().decode("utf-8", "replace").strip()
         process.stderr.close()
         if process.wait() != 0:
-            last = error.splitlines()[-1] if error else f"exit status {process.returncode}"
+            if error:  # its own account: what failed, the rows it wrote
+                last = error.splitlines()[-1]
+            else:  # killed: the file may end in the middle of a row
+                last = f"the writer process {how_ended(process.returncode)}; {self._salvage()}"
             raise SspError(f"writing the results file {self.path} failed: {last}")
+
+    def _salvage(self) -> str:
+        """After the writer process died without a word: cut the file back to its last
+        complete row and say how many rows it holds, up to what time."""
+        try:
+            with open(self.path, "rb+") as file:
+                data = file.read()
+                end = data.rfind(b"\n") + 1
+                file.truncate(end)
+        except OSError as exc:
+            return f"the file could not be read back ({exc.strerror or exc})"
+        lines = data[:end].splitlines()[1:]  # after the header
+        if not lines:
+            return "the file holds no row"
+        last = lines[-1].split(b",", 1)[0].decode("ascii", "replace")
+        sent = (f" ({self.rows_written} were handed to the writer)"
+                if self.rows_written != len(lines) else "")
+        return f"the file holds {len(lines)} complete rows, the last at t = {last} s{sent}"
 
     def finish(self) -> None:
         """Write what is buffered, close the file or wait for the writer (idempotent).

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import signal
+import time
 
 import numpy as np
 import pytest
@@ -97,11 +100,40 @@ def test_a_writer_process_that_dies_is_an_ssp_error_naming_the_file(tmp_path):
     observer.observe(rows(1)[0])
     observer._process.kill()
     observer._process.wait()
-    with pytest.raises(SspError, match=r"writing the results file .*dead\.csv failed"):
+    with pytest.raises(SspError, match=r"writing the results file .*dead\.csv failed: the "
+                                       r"writer process was killed by SIGKILL; the file "
+                                       r"holds no row"):
         for row in rows(100):
             observer.observe(row)
         observer.finish()
     observer.finish()  # nothing left to release
+
+
+def test_a_killed_writer_leaves_the_complete_rows_and_says_how_many(tmp_path):
+    path = tmp_path / "killed.csv"
+    observer = CsvObserver(path, writer="process", block=2)
+    observer.start(COLUMNS, 100)
+    for row in rows(4):  # two blocks
+        observer.observe(row)
+    deadline = time.monotonic() + 30
+    while path.read_text().count("\n") < 5 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.kill(observer._process.pid, signal.SIGSTOP)
+    for row in rows(6)[4:]:  # a block it will not write
+        observer.observe(row)
+    observer._process.kill()
+    observer._process.wait()
+    with path.open("a") as file:  # as if it was killed in the middle of a row
+        file.write("0.004,1.5")
+    with pytest.raises(SspError) as err:
+        for row in rows(10)[6:]:
+            observer.observe(row)
+        observer.finish()
+    assert str(err.value).endswith(
+        "failed: the writer process was killed by SIGKILL; the file holds 4 complete rows, "
+        "the last at t = 0.003 s (6 were handed to the writer)")
+    assert path.read_text().endswith("\n")
+    np.testing.assert_array_equal(read_csv(path)["time"], rows(4)[:, 0])
 
 
 def test_unknown_writer_is_a_value_error(tmp_path):
