@@ -213,7 +213,9 @@ def _chain(calls: list[Callable], names: list[str] | None = None) -> Callable | 
 
 
 def _failed_name(call: Callable, function: str) -> str:
-    """The FMI function a failed call of :func:`_chain` names, else ``function``."""
+    """The FMI function a failed call of :func:`_chain` names (through the timer of
+    ``--timing`` around it), else ``function``."""
+    call = getattr(call, "__wrapped__", call)
     return getattr(call, "failed", None) or function
 
 
@@ -770,6 +772,7 @@ class Master:
                     return call(*args)
                 finally:
                     spent[key] += perf_counter() - start
+            run.__wrapped__ = call  # for _failed_name
             if id(call) in self._names:
                 self._names[id(run)] = self._names[id(call)]
             self._keep_timers.append(run)

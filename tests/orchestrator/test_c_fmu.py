@@ -18,8 +18,9 @@ from orchestrator.run import run
 
 
 def package(tmp_path: Path, test_fmus, c_fmu: Path, *, a: float = 0.0, b: float = 1.5,
-            c_params: tuple = (), gain: bool = False) -> Path:
-    """Source ``src`` (y = a t + b) -> CCounter ``c``.u; with ``gain``, c.y -> Gain ``g``."""
+            c_params: tuple = (), gain: bool = False, boolean: bool = False) -> Path:
+    """Source ``src`` (y = a t + b) -> CCounter ``c``.u; with ``gain``, c.y -> Gain ``g``;
+    with ``boolean``, Typed ``t``.b_out -> c.b_in (c's inputs are then set by two calls)."""
     trace = tmp_path / "trace.txt"
     params = [w.parameter("trace", "String", str(trace)), *c_params]
     elements = [
@@ -29,6 +30,7 @@ def package(tmp_path: Path, test_fmus, c_fmu: Path, *, a: float = 0.0, b: float 
         w.component("c", "resources/CCounter.fmu", w.connector("u", "input", "Real", "m"),
                     w.connector("y", "output", "Real", "m"), w.connector("x", "output"),
                     w.connector("count", "output", "Integer"),
+                    *[w.connector("b_in", "input", "Boolean")] * boolean,
                     params=w.bindings(w.binding(values=w.parameter_set(*params))))]
     links = [w.connection("src.y", "c.u")]
     files = {"resources/Source.fmu": test_fmus["Source"], "resources/CCounter.fmu": c_fmu}
@@ -37,6 +39,11 @@ def package(tmp_path: Path, test_fmus, c_fmu: Path, *, a: float = 0.0, b: float 
                                     w.connector("y", "output")))
         links.append(w.connection("c.y", "g.u"))
         files["resources/Gain.fmu"] = test_fmus["Gain"]
+    if boolean:
+        elements.append(w.component("t", "resources/Typed.fmu",
+                                    w.connector("b_out", "output", "Boolean")))
+        links.append(w.connection("t.b_out", "c.b_in"))
+        files["resources/Typed.fmu"] = test_fmus["Typed"]
     units = w.units(("m", {"m": "1"}))
     files["SystemStructure.ssd"] = w.ssd(w.system("top", elements, links), stop=1.0,
                                          unit_defs=units)
@@ -91,13 +98,17 @@ def test_fmi2error_from_a_c_fmu_is_reported_with_its_log_and_the_rows_kept(
     assert build.live_instance_count() == 0
 
 
-def test_fmi2error_from_a_setter_names_the_call(tmp_path, test_fmus, c_fmu):
-    ssp = package(tmp_path, test_fmus, c_fmu, a=10.0, b=0.0,
+@pytest.mark.parametrize("timing", [None, {}])
+@pytest.mark.parametrize("boolean", [False, True])
+def test_fmi2error_from_a_setter_names_the_call(tmp_path, test_fmus, c_fmu, boolean, timing):
+    # With a Boolean input too, c's inputs are set by fmi2SetReal, then fmi2SetBoolean:
+    # the one that failed is named, timed or not.
+    ssp = package(tmp_path, test_fmus, c_fmu, a=10.0, b=0.0, boolean=boolean,
                   c_params=(w.parameter("u_max", "Real", 2.0),))
     with pytest.raises(SimulationError, match=r"component 'c': fmi2SetReal returned fmi2Error "
                                               r"at t = 0.3 s(.|\n)*CCounter: input u = 3 is "
                                               r"NaN or above u_max"):
-        run(ssp, step_size=0.1)
+        run(ssp, step_size=0.1, timing=timing)
     record = calls(tmp_path)
     assert record[-1] == "fmi2FreeInstance" and not any(r.startswith("ILLEGAL") for r in record)
 
