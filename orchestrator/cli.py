@@ -195,7 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
         "info", help="describe a package: components, connections, parameters, experiment",
         description="List the SSD files of the package and, for the selected SSD, its "
                     "components (FMU, model), connections, the parameter values after "
-                    "all bindings (SI values as the FMUs receive them) and the "
+                    "all bindings (SI values as the FMUs receive them; a value the "
+                    "overrides change is marked with the one the package gives) and the "
                     "experiment (start, stop, step in s).")
     package_args(info)
     return parser

@@ -216,12 +216,13 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     -------
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
-        {name: {"fmu", "parameters", "defaults", "units", "order"}}, "connections":
-        [str, ...]}``;
+        {name: {"fmu", "parameters", "defaults", "units", "order", "overridden"}},
+        "connections": [str, ...]}``;
         FMU paths relative to the package; ``parameters``: the values the bindings and
         overrides give, ``defaults``: the start values of the FMU's other parameters,
         ``units``: the FMU unit of each of these that has one (not "1"), ``order``:
-        their names in the FMU's order.
+        their names in the FMU's order, ``overridden``: for each value the overrides
+        changed, the one the package alone gives.
 
     Raises
     ------
@@ -231,21 +232,30 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     overrides, problems = read_overrides(parameter_sets, parameters)
     with open_package(path) as package:
         config = load_package(package, ssd, overrides, problems)
+        alone = None
+        if overrides:  # what the package gives without them (its warnings said once)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SspWarning)
+                alone = load_package(package, ssd)
         components = {}
         for name, c in config.components.items():
             variables = model_description(c.fmu).modelVariables
             listed = [v for v in variables
                       if v.name in c.parameters or v.causality == "parameter"]
             units = {v.name: variable_unit(v) for v in listed}
+            starts = {v.name: parse_start("Integer" if v.type == "Enumeration" else v.type,
+                                          v.start) for v in listed}
+            given = {} if alone is None else alone.components[name].parameters
             components[name] = {
                 "fmu": c.fmu.relative_to(package.root).as_posix(),
                 "parameters": {v.name: c.parameters[v.name] for v in listed
                                if v.name in c.parameters},
-                "defaults": {v.name: parse_start("Integer" if v.type == "Enumeration"
-                                                 else v.type, v.start)
-                             for v in listed if v.name not in c.parameters},
+                "defaults": {k: v for k, v in starts.items() if k not in c.parameters},
                 "units": {k: u for k, u in units.items() if u and u != "1"},
-                "order": [v.name for v in listed]}
+                "order": [v.name for v in listed],
+                "overridden": {} if alone is None else {
+                    k: given.get(k, starts[k]) for k, v in c.parameters.items()
+                    if k in starts and v != given.get(k, starts[k])}}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -279,10 +289,14 @@ def format_info(description: dict) -> str:
     for name, c in description["components"].items():
         lines.append(f"  {name}: {c['fmu']}")
         units, bound, defaults = c.get("units", {}), c["parameters"], c.get("defaults", {})
+        overridden = c.get("overridden", {})
         for var in c.get("order", [*bound, *defaults]):
             value = bound[var] if var in bound else defaults[var]
+            note = ("  (FMU start value)" if var not in bound else
+                    f"  (override; the package gives {overridden[var]!r})"
+                    if var in overridden else "")
             lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else "")
-                         + ("" if var in bound else "  (FMU start value)"))
+                         + note)
     lines.append(f"connections ({len(description['connections'])}):")
     lines.extend(f"  {c}" for c in description["connections"])
     return "\n".join(lines)

@@ -9,6 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
+import sspwriter as w
 from test_run import IN, OUT, integrator_chain, package
 
 from orchestrator.cli import build_parser, main
@@ -158,6 +159,19 @@ def test_info_lists_components_connections_parameters(tmp_path, test_fmus, capsy
     out = capsys.readouterr().out
     assert "src: resources/Source.fmu" in out and "b = 1.0" in out
     assert "src.y -> i1.u" in out and "i1.x -> i2.u" in out
+    assert "override" not in out
+
+
+def test_info_marks_the_values_overrides_change(tmp_path, test_fmus, capsys):
+    ssp = integrator_chain(tmp_path, test_fmus)  # binds src.b = 1
+    set_file = tmp_path / "set.ssv"
+    set_file.write_text(w.parameter_set(w.parameter("src.a", "Real", 0.25), root=True))
+    assert main(["info", str(ssp), "--parameter-set", str(set_file), "--set", "src.b=2.5",
+                 "--set", "i1.x0=0.0"]) == 0
+    out = capsys.readouterr().out
+    assert "    b = 2.5  (override; the package gives 1.0)\n" in out
+    assert "    a = 0.25  (override; the package gives 0.0)\n" in out  # the FMU's start
+    assert "    x0 = 0.0\n" in out  # what the package gives anyway: no mark
 
 
 def test_python_dash_m_no_traceback_and_no_progress_bar_off_a_terminal(tmp_path, test_fmus):
