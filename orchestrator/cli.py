@@ -312,9 +312,14 @@ def _validate(args: argparse.Namespace) -> int:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         master = Master(config, _Described(models), loop=args.loop)
         for ref in master.unconnected_inputs():
-            start = models[ref.component].variables[ref.variable].start
-            print(f"warning: input {ref} is not connected: it keeps its start value "
-                  f"{start!r}", file=sys.stderr)
+            bound = config.components[ref.component].parameters
+            if ref.variable in bound:  # a start value chosen on purpose
+                print(f"note: input {ref} is not connected: it keeps the value "
+                      f"{bound[ref.variable]!r} the bindings give it", file=sys.stderr)
+            else:
+                start = models[ref.component].variables[ref.variable].start
+                print(f"warning: input {ref} is not connected: it keeps its start value "
+                      f"{start!r}", file=sys.stderr)
         print(f"{args.file}: valid ({len(config.components)} components, "
               f"{len(config.connections)} connections)")
     finally:

@@ -129,6 +129,12 @@ def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
     captured = capsys.readouterr()
     assert "warning: input g.u is not connected: it keeps its start value 0.0" in captured.err
     assert "valid (1 components, 0 connections)" in captured.out
+    # A value given on purpose is no warning, and it is the value said.
+    assert main(["validate", str(ssp), "--set", "g.u=2.5"]) == 0
+    captured = capsys.readouterr()
+    assert "warning" not in captured.err
+    assert "note: input g.u is not connected: it keeps the value 2.5 the bindings give it" \
+        in captured.err
 
 
 @pytest.mark.parametrize("command", ["run", "validate", "info"])
