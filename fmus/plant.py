@@ -33,8 +33,8 @@ class JointPlant(CoopSlave):
         self.xd = [0.0] * n
         self.at_stop = [False] * n
         self.add_state("x", "xd", "at_stop", flat=True)
-        self._factor_h = None
-        self._factor_value = ([], [])
+        self._factor_T: list[float] = []
+        self._factors: dict[float, tuple[list[float], list[float]]] = {}
 
     def check_time_constants(self) -> None:
         """Every ``T[i]`` positive and finite, else an error naming the parameter."""
@@ -60,13 +60,21 @@ class JointPlant(CoopSlave):
 
     def step_factors(self, step_size: float) -> tuple[list[float], list[float]]:
         """A copy of ``T`` and :func:`robotics.plant.first_order_factors` ``(T, h)``,
-        memoized on the step size and ``T`` (positive: equal values are the same bits)."""
-        T, factors = self._factor_value
-        if step_size != self._factor_h or self.T != T:
+        memoized on ``T`` and the step size (positive: equal values are the same bits).
+
+        Several step sizes are kept: a master passes ``t_k+1 - t_k`` of its time grid,
+        which takes a handful of values one ulp apart (12 over the 8000 steps of 1 ms of
+        the experiments)."""
+        if self.T != self._factor_T:
+            self._factor_T = list(self.T)
+            self._factors.clear()
+        value = self._factors.get(step_size)
+        if value is None:
+            if len(self._factors) >= 64:  # a master with a varying step size
+                self._factors.clear()
             T = list(self.T)
-            self._factor_value = (T, first_order_factors(T, step_size))
-            self._factor_h = step_size
-        return self._factor_value
+            value = self._factors[step_size] = (T, first_order_factors(T, step_size))
+        return value
 
     def warn_new_stops(self, x, q_ref, hit, t_end: float) -> None:
         """One fmi2Warning for each joint that has just reached its stop."""

@@ -15,7 +15,14 @@ few preallocated arrays, one set per FMI type:
   and a connection's value map (SSP MappingTransformations) where it has one.
 
 Algorithms (one communication step from ``t_k = t0 + k*h`` to ``t_k+1``, ``k`` an
-integer counter):
+integer counter, so that no rounding accumulates over the steps). ``fmi2DoStep`` gets
+``t_k`` and the step size ``t_k+1 - t_k``, as fmpy and libcosim pass it: FMI 2.0 (4.2.2)
+has the slave integrate up to ``t_k + h_k``, which must be the next communication point,
+and the difference of two neighbouring grid points is exact (Sterbenz; for points of one
+sign), so ``t_k + h_k == t_k+1``.
+With ``h_k = h`` the step would end an ulp short of the next point (``9*0.3 + 0.3`` is
+below ``3.0``) and an FMU's event at exactly ``3.0 s`` fell into the step after. ``h_k``
+differs from ``h`` in its last bits only.
 
 - Jacobi: every component sets its inputs from the outputs of ``t_k``, then every
   component steps, then every component's outputs are read. Each connection adds one
@@ -43,10 +50,9 @@ A status above ``fmi2Warning`` or an exception ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming the component, the FMI function,
 the time and the FMU's log. :meth:`Master.close` terminates (when initialized and not
 failed) and frees every slave whatever happens. A slave that failed is not
-terminated (FMI 2.0 allows only ``fmi2FreeInstance`` and ``fmi2Reset`` there); one
-that returned ``fmi2Fatal`` is freed all the same, as libcosim does, since leaking
-it is worse than the letter of section 2.1.3 (pythonfmu returns Fatal for any
-Python exception of the slave).
+terminated (FMI 2.0 allows only ``fmi2FreeInstance`` and ``fmi2Reset`` there); the
+instances of an FMU one of whose instances returned ``fmi2Fatal`` get no further call
+at all, as section 2.1.3 says (see :meth:`Master.close`).
 """
 
 from __future__ import annotations
@@ -887,6 +893,8 @@ class Master:
         try:
             for k in range(k0, k1):
                 t = t0 + k * h
+                t_next = t0 + (k + 1) * h
+                dt = t_next - t  # exact: the step ends at t_next (module docstring)
                 for f in gathers:
                     f()
                 for f in setters:
@@ -894,14 +902,14 @@ class Master:
                     if status > 1:
                         self._fail_call(f, status, t)
                 for f in steppers:
-                    status = f(t, h, 1)
+                    status = f(t, dt, 1)
                     if status > 1:
                         self._fail_call(f, status, t)
                 for f in getters:
                     status = f()
                     if status > 1:
-                        self._fail_call(f, status, t + h)
-                row = fill(t0 + (k + 1) * h)
+                        self._fail_call(f, status, t_next)
+                row = fill(t_next)
                 for f in observe:
                     f(row)
         except SimulationError:
@@ -1026,10 +1034,11 @@ class Master:
         try:
             for k in range(k0, k1):
                 t = t0 + k * h
+                dt = t0 + (k + 1) * h - t  # exact (module docstring)
                 gathers, setters, steppers, getters, fill = steps[k & 1]
                 command = STEP_B if k & 1 else STEP
                 for worker, _, _ in workers:
-                    worker.post(command, t, h)
+                    worker.post(command, t, dt)
                 for f in gathers:
                     f()
                 if pending is not None:
@@ -1044,30 +1053,30 @@ class Master:
                         status = f()
                         if status > 1:
                             failures.append(self._failure("status", *self._name_of(f), status,
-                                                          t, h))
+                                                          t, dt))
                             break
                     else:
                         for f in steppers:
-                            status = f(t, h, 1)
+                            status = f(t, dt, 1)
                             if status > 1:
                                 failures.append(self._failure("status", *self._name_of(f),
-                                                              status, t, h))
+                                                              status, t, dt))
                                 break
                         else:
                             for f in getters:
                                 status = f()
                                 if status > 1:
                                     failures.append(self._failure("status", *self._name_of(f),
-                                                                  status, t, h))
+                                                                  status, t, dt))
                                     break
                 except Exception as exc:  # a Python slave raised inside its call
                     if id(f) not in names:
                         raise
-                    failures.append(self._failure("raised", *names[id(f)], exc, t, h))
+                    failures.append(self._failure("raised", *names[id(f)], exc, t, dt))
                 for worker, _, worker_names in workers:
                     try:
                         failure = self._worker_failure(worker, worker_names, *worker.wait(),
-                                                       t, h)
+                                                       t, dt)
                     except SimulationError as exc:
                         failure = self._worker_died(exc)
                     if failure is not None:
@@ -1091,6 +1100,8 @@ class Master:
         try:
             for k in range(k0, k1):
                 t = t0 + k * h
+                t_next = t0 + (k + 1) * h
+                dt = t_next - t  # exact (module docstring)
                 for stage in stages:
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:
@@ -1099,15 +1110,15 @@ class Master:
                         status = setter()
                         if status > 1:
                             self._fail_call(setter, status, t)
-                    status = stepper(t, h, 1)
+                    status = stepper(t, dt, 1)
                     if status > 1:
                         self._fail(name, "fmi2DoStep", status, t)
                     if getter is not None:
                         status = getter()
                         if status > 1:
-                            self._fail_call(getter, status, t + h)
+                            self._fail_call(getter, status, t_next)
                 stage = None
-                row = fill(t0 + (k + 1) * h)
+                row = fill(t_next)
                 for f in observe:
                     f(row)
         except SimulationError:

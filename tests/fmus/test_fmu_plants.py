@@ -38,6 +38,19 @@ def test_irb2000_step_response_is_analytic_for_any_step(py_slave, h):
     assert np.max(np.abs(s.vector("qd", 6) - qd_expected)) < 1e-9
 
 
+def test_irb2000_follows_the_analytic_response_through_changing_step_sizes(py_slave):
+    # The step factors are memoized per step size: each step must use its own.
+    T = [0.02, 0.03, 0.05, 0.03, 0.1, 0.04]
+    s = py_slave(IRB2000, {f"T[{i + 1}]": T[i] for i in range(6)} | ZERO2000)
+    s.set_vector("q_ref", [0.3] * 6)
+    t = 0.0
+    for h in [0.002, 0.01, 0.002, 0.001 + 2e-19, 0.04, 0.01, 0.001, 0.002] * 3:
+        assert s.slave.do_step(t, h)
+        t += h
+        expected = 0.3 * (1.0 - np.exp(-t / np.array(T)))
+        assert np.max(np.abs(s.vector("q", 6) - expected)) < 1e-12
+
+
 def test_irb6_has_no_velocity_reference_and_follows_q_ref(py_slave):
     s = py_slave(IRB6, ZERO6 | {"T[3]": 0.05})
     assert "qd_ref[1]" not in s.vr

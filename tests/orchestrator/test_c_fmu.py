@@ -54,12 +54,16 @@ def calls(tmp_path: Path) -> list[str]:
     return (tmp_path / "trace.txt").read_text().splitlines()
 
 
-@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
-def test_parameters_of_every_type_and_the_closed_form(tmp_path, test_fmus, c_fmu, algorithm):
+@pytest.mark.parametrize("algorithm, jobs", [("jacobi", 1), ("gauss-seidel", 1), ("jacobi", 2)])
+def test_parameters_of_every_type_and_the_closed_form(tmp_path, test_fmus, c_fmu, algorithm,
+                                                      jobs):
+    # The record has no ILLEGAL line: every step starts where the last one ended (on the
+    # grid of 0.1 s, 3*0.1 + 0.1 is not 4*0.1).
     ssp = package(tmp_path, test_fmus, c_fmu, gain=True,
                   c_params=(w.parameter("k", "Real", 3.0), w.parameter("n0", "Integer", 5),
                             w.parameter("hold", "Boolean", False)))
-    result = run(ssp, step_size=0.1, algorithm=algorithm)
+    result = run(ssp, step_size=0.1, algorithm=algorithm, jobs=jobs,
+                 placement={"c": 1} if jobs > 1 else None)
     k = np.arange(11)
     np.testing.assert_array_equal(result["c.count"], 5 + k)
     np.testing.assert_allclose(result["c.y"], 4.5, rtol=1e-15)

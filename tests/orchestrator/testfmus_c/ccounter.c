@@ -11,7 +11,8 @@
  * It returns fmi2Error (with a logged message) from fmi2SetReal for a u that is NaN or
  * above u_max, from
  * fmi2DoStep for a step starting at or after fail_time, and fmi2Warning (logged) for a
- * negative u. A step starting at or after crash_time logs an fmi2Error and aborts the
+ * negative u. A step that does not start where the last one ended (t + h) is flagged
+ * like a call out of state (FMI 2.0, 4.2.2). A step starting at or after crash_time logs an fmi2Error and aborts the
  * process, as a crash in native code would. It records every call it gets and flags any call the FMI 2.0 co-simulation
  * state machine does not allow in the state it is in; at fmi2FreeInstance it appends that
  * record (one call per line) to the file named by the String parameter trace, if any.
@@ -45,6 +46,7 @@ typedef struct {
     fmi2CallbackFunctions cb;
     char name[256];
     int logging;
+    fmi2Real time; /* where the next step must start: the start, then t + h */
 } Instance;
 
 static void note(Instance *c, const char *fmt, ...) {
@@ -140,6 +142,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c_, fmi2Boolean tolDefined, fmi2Rea
     (void)tolDefined; (void)tol; (void)stopDefined; (void)stop;
     if (!allowed(c, "fmi2SetupExperiment", S(INSTANTIATED))) return fmi2Error;
     note(c, "start %.17g", start);
+    c->time = start;
     return fmi2OK;
 }
 
@@ -305,6 +308,9 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
     (void)noSetPrior;
     if (!allowed(c, "fmi2DoStep", S(STEP_COMPLETE))) return fmi2Error;
     note(c, "step %.17g %.17g", t, h);
+    /* FMI 2.0, 4.2.2: a step integrates from t to t + h, the next communication point. */
+    if (t != c->time)
+        note(c, "ILLEGAL fmi2DoStep from t = %.17g: the last step ended at %.17g", t, c->time);
     if (t >= c->r[R_CRASH_TIME]) {
         char msg[128];
         snprintf(msg, sizeof msg, "CCounter: crashing in the step at t = %g (crash_time)", t);
@@ -320,6 +326,7 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
     }
     if (!c->b[B_HOLD]) c->r[R_X] += c->r[R_U] * h;
     c->i[I_COUNT] += 1;
+    c->time = t + h;
     compute(c);
     return fmi2OK;
 }
