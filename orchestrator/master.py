@@ -366,6 +366,9 @@ class Master:
         looped |= {component for cycle in loops for component, _ in cycle}
         self.recorded = select_variables(self.models, record)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.recorded]
+        #: The FMI type of each column: Real, Integer (an Enumeration too) or Boolean.
+        self.column_types = ["Real"] + [self.models[c].variables[v].type
+                                        for c, v in self.recorded]
         self._looped = looped
         # With workers every input is gathered: a step reads the value buffer the last
         # one wrote and writes the other (see _run_parallel), so an fmi2Set* cannot read

@@ -83,10 +83,19 @@ import os
 import sys
 
 
-def format_rows(values, width):
+def format_rows(values, width, whole=()):
+    # Columns at the indices ``whole`` (Integer, Boolean) as integers, the others by repr.
     text = float.__repr__
-    return "".join([",".join(map(text, values[i:i + width])) + "\\n"
-                    for i in range(0, len(values), width)])
+    if not whole:
+        return "".join([",".join(map(text, values[i:i + width])) + "\\n"
+                        for i in range(0, len(values), width)])
+    lines = []
+    for i in range(0, len(values), width):
+        fields = list(map(text, values[i:i + width]))
+        for j in whole:
+            fields[j] = str(int(values[i + j]))
+        lines.append(",".join(fields) + "\\n")
+    return "".join(lines)
 
 
 def cut_back(path, size):
@@ -103,7 +112,7 @@ def failure(exc, rows, last):
             "complete row)")
 
 
-def serve(path, width, block):
+def serve(path, width, block, whole):
     # Started before the run's first row, it opens the file when the first block comes:
     # the master has written the header by then (and wrote nothing when no row came).
     row_bytes = 8 * width
@@ -118,7 +127,7 @@ def serve(path, width, block):
                 out = open(path, "a", encoding="utf-8", newline="")
                 good = out.buffer.tell()
             values = memoryview(data)[:len(data) - len(data) % row_bytes].cast("d").tolist()
-            out.write(format_rows(values, width))
+            out.write(format_rows(values, width, whole))
             out.flush()
             good = out.buffer.tell()
             rows += len(values) // width
@@ -145,11 +154,13 @@ if __name__ == "__main__":
     for sig in signals:
         signal.signal(sig, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, signals)
-    serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]))
+    serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]),
+          [int(j) for j in sys.argv[4].split(",") if j])
 """
 _WRITER: dict = {"__name__": "orchestrator_csv_writer"}
 exec(compile(WRITER_SOURCE, "<orchestrator.record.WRITER_SOURCE>", "exec"), _WRITER)
-#: ``format_rows(values, width)``: CSV lines of a flat list of floats, ``width`` per row.
+#: ``format_rows(values, width, whole=())``: CSV lines of a flat list of floats, ``width``
+#: per row, the columns at the indices ``whole`` as integers.
 format_rows = _WRITER["format_rows"]
 _cut_back, _failure = _WRITER["cut_back"], _WRITER["failure"]
 #: ``writer="auto"`` uses a writer process from this many values (rows x columns) on:
@@ -175,6 +186,11 @@ class CsvObserver:
         Who formats the rows: a writer process (see the module docstring), this
         process, or (``"auto"``) a writer process for files of at least
         :data:`PROCESS_MIN_VALUES` values when ``sys.executable`` is a file.
+    types : sequence of str, optional
+        The FMI type of each column (``"Real"``, ``"Integer"``, ``"Boolean"``), as
+        :attr:`orchestrator.master.Master.column_types` gives them: Integer and Boolean
+        columns are written as integers (``7``, ``1``), the others as the shortest text
+        that reads back as the same float64. None: every column is Real.
 
     Raises
     ------
@@ -185,10 +201,12 @@ class CsvObserver:
         Unknown ``writer``.
     """
 
-    def __init__(self, path: str | Path, block: int = 250, writer: str = "auto") -> None:
+    def __init__(self, path: str | Path, block: int = 250, writer: str = "auto",
+                 types: Sequence[str] | None = None) -> None:
         if writer not in WRITERS:
             raise ValueError(f"writer must be one of {WRITERS}, got {writer!r}")
         self.path = Path(path)
+        self._whole = [j for j, kind in enumerate(types or ()) if kind != "Real"]
         self.block = max(1, int(block))
         self.writer = writer
         self._file = None
@@ -221,7 +239,8 @@ class CsvObserver:
             try:
                 self._process = spawn_deaf(  # a Ctrl-C to the group is the master's
                     [sys.executable, "-I", "-c", WRITER_SOURCE, str(self.path),
-                     str(self._width), str(len(self._buffer))],
+                     str(self._width), str(len(self._buffer)),
+                     ",".join(map(str, self._whole))],
                     stdin=subprocess.PIPE, stderr=subprocess.PIPE)
             except OSError as exc:
                 raise SspError(f"cannot start the writer process of the results file "
@@ -280,7 +299,7 @@ class CsvObserver:
         elif self._file is not None:
             try:
                 self._file.write(format_rows(self._buffer[:count].ravel().tolist(),
-                                             self._width))
+                                             self._width, self._whole))
                 self._file.flush()
                 self._good = self._file.buffer.tell()
             except OSError as exc:  # a full disk, a file size limit

@@ -156,7 +156,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         master = Master(config, slaves, algorithm=algorithm, loop=loop, record=record,
                         tolerance=tolerance, timing=timing is not None)
         if output is not None:
-            observers.append(CsvObserver(output))
+            observers.append(CsvObserver(output, types=master.column_types))
         if memory is not None:
             observers.append(memory)
         for observer in observers:

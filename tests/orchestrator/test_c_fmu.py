@@ -102,6 +102,14 @@ def test_fmi2error_from_a_c_fmu_is_reported_with_its_log_and_the_rows_kept(
     assert build.live_instance_count() == 0
 
 
+def test_integer_outputs_are_integers_in_the_csv(tmp_path, test_fmus, c_fmu):
+    out = tmp_path / "typed.csv"
+    run(package(tmp_path, test_fmus, c_fmu), step_size=0.1, output=out)
+    header, *lines = out.read_text().splitlines()
+    count = header.split(",").index("c.count")
+    assert [line.split(",")[count] for line in lines] == [str(k) for k in range(11)]
+
+
 @pytest.mark.parametrize("timing", [None, {}])
 @pytest.mark.parametrize("boolean", [False, True])
 def test_fmi2error_from_a_setter_names_the_call(tmp_path, test_fmus, c_fmu, boolean, timing):

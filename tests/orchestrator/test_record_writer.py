@@ -64,6 +64,21 @@ def test_process_writer_round_trip_is_exact_nan_included(tmp_path):
     assert np.signbit(back[0, 3])  # -0.0 keeps its sign
 
 
+@pytest.mark.parametrize("writer", ["inline", "process"])
+def test_integer_and_boolean_columns_are_written_as_integers(tmp_path, writer):
+    path = tmp_path / "typed.csv"
+    observer = CsvObserver(path, writer=writer, block=2,
+                           types=["Real", "Integer", "Boolean", "Real"])
+    observer.start(COLUMNS, 3)
+    for row in [[0.0, 7.0, 1.0, 2.0], [0.5, -2147483648.0, 0.0, 2.5],
+                [1.0, 2147483647.0, 1.0, -0.0]]:
+        observer.observe(np.array(row))
+    observer.finish()
+    assert path.read_text().splitlines()[1:] == [
+        "0.0,7,1,2.0", "0.5,-2147483648,0,2.5", "1.0,2147483647,1,-0.0"]
+    np.testing.assert_array_equal(read_csv(path)["a.y"], [7, -2147483648, 2147483647])
+
+
 def test_auto_uses_a_process_only_for_large_files(tmp_path):
     small = CsvObserver(tmp_path / "s.csv")
     small.start(COLUMNS, 10)
