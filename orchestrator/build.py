@@ -111,6 +111,8 @@ class ModelInfo:
     default_stop_time: float | None = None
     default_step_size: float | None = None
     source: str = ""
+    #: ``canHandleVariableCommunicationStepSize``: a shorter last step is allowed.
+    variable_step: bool = True
 
     def of_causality(self, causality: str) -> list[Variable]:
         """Variables with that causality, in declaration order."""
@@ -201,6 +203,7 @@ def read_model_info(fmu: str | Path) -> ModelInfo:
         default_stop_time=_float_or_none(de.stopTime) if de else None,
         default_step_size=_float_or_none(de.stepSize) if de else None,
         source=str(fmu),
+        variable_step=bool(md.coSimulation.canHandleVariableCommunicationStepSize),
     )
 
 

@@ -807,7 +807,8 @@ class Master:
 
     def simulate(self, start_time: float, step_size: float, n_steps: int,
                  observers: Sequence[Observer] = (),
-                 progress: Callable[[int, int], None] | None = None) -> int:
+                 progress: Callable[[int, int], None] | None = None,
+                 end_time: float | None = None) -> int:
         """Step ``n_steps`` communication steps of ``step_size`` s from ``start_time``.
 
         Observers get the row of ``start_time`` (after initialization) and one row
@@ -820,6 +821,9 @@ class Master:
         step_size : float
             Communication step ``h`` in s (> 0).
         n_steps : int
+        end_time : float, optional
+            No step ends after it: the last step is cut short to end there (a stop time
+            between two points of the grid). None: ``t0 + n_steps*step_size``.
         observers : sequence of Observer
             Already started; they are not finished here.
         progress : callable (done, total), optional
@@ -846,7 +850,8 @@ class Master:
         started = perf_counter()
         self.steps_done = 0
         try:
-            return self._simulate(start_time, step_size, n_steps, observe, progress)
+            end = start_time + n_steps * step_size if end_time is None else end_time
+            return self._simulate(start_time, step_size, n_steps, observe, progress, end)
         except SimulationError as exc:
             if exc.time is not None and not isinstance(exc, Interrupted):
                 # The steps before the failed one (a chunk may have been under way).
@@ -867,27 +872,29 @@ class Master:
         return observe
 
     def _simulate(self, start_time: float, step_size: float, n_steps: int, observe: list,
-                  progress) -> int:
+                  progress, end: float) -> int:
         row = self._fill_row(start_time)
         for call in observe:
             call(row)
         chunk = max(1, min(n_steps // 200, MAX_CHUNK))
         if self._workers:
-            self._simulate_parallel(start_time, step_size, n_steps, chunk, observe, progress)
+            self._simulate_parallel(start_time, step_size, n_steps, chunk, observe, progress,
+                                    end)
             return n_steps
         for k0 in range(0, n_steps, chunk):
             _stop_if_requested(start_time + k0 * step_size)
             k1 = min(n_steps, k0 + chunk)
             if self.algorithm == "jacobi":
-                self._run_jacobi(start_time, step_size, k0, k1, observe)
+                self._run_jacobi(start_time, step_size, k0, k1, observe, end)
             else:
-                self._run_gauss_seidel(start_time, step_size, k0, k1, observe)
+                self._run_gauss_seidel(start_time, step_size, k0, k1, observe, end)
             self.steps_done = k1
             if progress is not None:
                 progress(k1, n_steps)
         return n_steps
 
-    def _run_jacobi(self, t0: float, h: float, k0: int, k1: int, observe: list) -> None:
+    def _run_jacobi(self, t0: float, h: float, k0: int, k1: int, observe: list,
+                    end: float) -> None:
         gathers, setters, steppers, getters = self._jacobi
         fill = self._fill_row
         names = self._names
@@ -897,6 +904,8 @@ class Master:
             for k in range(k0, k1):
                 t = t0 + k * h
                 t_next = t0 + (k + 1) * h
+                if t_next > end:  # a last step cut short
+                    t_next = end
                 dt = t_next - t  # exact: the step ends at t_next (module docstring)
                 for f in gathers:
                     f()
@@ -923,7 +932,7 @@ class Master:
             self._raised(*names[id(f)], exc, t)
 
     def _simulate_parallel(self, t0: float, h: float, n_steps: int, chunk: int,
-                           observe: list, progress) -> None:
+                           observe: list, progress, end: float) -> None:
         """:meth:`simulate` with workers: their stepping loops run for the whole call;
         a failure is reported after they left it (its FMU log is read from them)."""
         failures: list[tuple] = []
@@ -936,7 +945,7 @@ class Master:
             for k0 in range(0, n_steps, chunk):
                 _stop_if_requested(t0 + k0 * h)
                 k1 = min(n_steps, k0 + chunk)
-                failures = self._run_parallel(t0, h, k0, k1, observe)
+                failures = self._run_parallel(t0, h, k0, k1, observe, end)
                 if failures:
                     break
                 self.steps_done = k1
@@ -1019,7 +1028,7 @@ class Master:
         return (-1, -1, "died", exc)
 
     def _run_parallel(self, t0: float, h: float, k0: int, k1: int,
-                      observe: list) -> list[tuple]:
+                      observe: list, end: float) -> list[tuple]:
         """Steps ``k0..k1`` of Jacobi with workers; the failures of the first step that
         had any (see :meth:`_failure`), or an empty list.
 
@@ -1037,7 +1046,7 @@ class Master:
         try:
             for k in range(k0, k1):
                 t = t0 + k * h
-                dt = t0 + (k + 1) * h - t  # exact (module docstring)
+                dt = min(t0 + (k + 1) * h, end) - t  # exact (module docstring)
                 gathers, setters, steppers, getters, fill = steps[k & 1]
                 command = STEP_B if k & 1 else STEP
                 for worker, _, _ in workers:
@@ -1090,12 +1099,13 @@ class Master:
                 self._steps_run += 1
         finally:
             if pending is not None:  # the buffer step pending - 1 wrote, read by no step
-                row = steps[pending & 1].fill(t0 + pending * h)
+                row = steps[pending & 1].fill(min(t0 + pending * h, end))
                 for f in observe:
                     f(row)
         return []
 
-    def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list) -> None:
+    def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list,
+                          end: float) -> None:
         stages = self._gauss_seidel
         fill = self._fill_row
         t = t0 + k0 * h
@@ -1104,6 +1114,8 @@ class Master:
             for k in range(k0, k1):
                 t = t0 + k * h
                 t_next = t0 + (k + 1) * h
+                if t_next > end:  # a last step cut short
+                    t_next = end
                 dt = t_next - t  # exact (module docstring)
                 for stage in stages:
                     gather, setter, stepper, getter, name = stage

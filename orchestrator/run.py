@@ -12,7 +12,10 @@ Experiment rule. Start time: ``start_time`` argument, else the SSD DefaultExperi
 (``stepSize`` annotation of its DefaultExperiment or system), else the smallest
 ``DefaultExperiment stepSize`` of the FMUs, else an error. The number of steps is
 ``n = floor((stop - start)/h)`` (with a 1e-9 relative slack, so 1 s / 0.1 s is 10
-steps); the run ends at ``start + n*h``, never after ``stop``.
+steps). A stop time between two points of that grid gets one more step, shorter than
+``h``, that ends at ``stop`` (as fmpy does), when every FMU declares
+``canHandleVariableCommunicationStepSize``; else the run ends at ``start + n*h`` with an
+:class:`~orchestrator.errors.SspWarning` saying so. No run goes past ``stop``.
 """
 
 from __future__ import annotations
@@ -98,6 +101,23 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     return float(t0), float(stop), float(h), n_steps
 
 
+def last_steps(t0: float, stop: float, h: float, n_steps: int,
+               models: Mapping[str, ModelInfo]) -> tuple[int, float, str | None]:
+    """The steps a run takes and where it ends, by the experiment rule of the module
+    docstring: ``(steps, end time, why it ends before stop)``, the last None when it
+    ends at ``stop``."""
+    end = t0 + n_steps * h
+    if not stop - end > 1e-9 * h:
+        return n_steps, end, None
+    fixed = sorted(name for name, m in models.items() if not m.variable_step)
+    if not fixed:
+        return n_steps + 1, stop, None
+    return n_steps, end, (f"the stop time {stop:g} s is not a whole number of steps of "
+                          f"{h:g} s from {t0:g} s, and {', '.join(fixed)} cannot take a "
+                          f"shorter last step (canHandleVariableCommunicationStepSize is "
+                          f"false): the run ends at {end:.12g} s")
+
+
 def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                     start_time: float | None = None, stop_time: float | None = None,
                     step_size: float | None = None, algorithm: str = "jacobi",
@@ -159,11 +179,13 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
             observers.append(CsvObserver(output, types=master.column_types))
         if memory is not None:
             observers.append(memory)
+        n_steps, end, _ = last_steps(t0, stop, h, n_steps,
+                                     {n: s.model for n, s in slaves.items()})
         for observer in observers:
             observer.start(master.columns, n_steps + 1)
         master.initialize(t0, stop)
         try:
-            master.simulate(t0, h, n_steps, observers, progress=progress)
+            master.simulate(t0, h, n_steps, observers, progress=progress, end_time=end)
         finally:
             if timing is not None:
                 timing.update(seconds=dict(master.timing), steps=master.steps_done, process={
@@ -307,11 +329,9 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
         t0, stop, h, n_steps = resolve_experiment(config, start_time, stop_time, step_size,
                                                   models)
-        end = t0 + n_steps * h
-        if stop - end > 1e-9 * h:
-            warnings.warn(f"{config.source or config.name}: the stop time {stop:g} s is not "
-                          f"a whole number of steps of {h:g} s from {t0:g} s: the run ends "
-                          f"at {end:.12g} s", SspWarning, stacklevel=2)
+        n_steps, _, short = last_steps(t0, stop, h, n_steps, models)
+        if short is not None:
+            warnings.warn(f"{config.source or config.name}: {short}", SspWarning, stacklevel=2)
         described = Master(config, _Described(models), algorithm=algorithm, loop=loop,
                            record=record)
         if in_memory:

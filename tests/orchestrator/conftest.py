@@ -82,7 +82,8 @@ def build_test_fmus(dest: Path, names: list[str] | None = None) -> dict[str, Pat
 def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None = None,
                             units: dict[str, str] | None = None,
                             remove_cosimulation: bool = False,
-                            default_experiment: dict[str, str] | None = None) -> None:
+                            default_experiment: dict[str, str] | None = None,
+                            cosimulation: dict[str, str] | None = None) -> None:
     """Rewrite ``modelDescription.xml`` inside an FMU, in place.
 
     Parameters
@@ -102,6 +103,9 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
     default_experiment : dict of str to str, optional
         Attributes of a ``<DefaultExperiment>`` to write (replacing any present), e.g.
         ``{"stepSize": "0.01"}``.
+    cosimulation : dict of str to str, optional
+        Attributes to set on ``<CoSimulation>``, e.g.
+        ``{"canHandleVariableCommunicationStepSize": "false"}``.
 
     Raises
     ------
@@ -143,6 +147,8 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
             root.remove(old)
         root.find("ModelVariables").addprevious(
             etree.Element("DefaultExperiment", default_experiment))
+    for name, value in (cosimulation or {}).items():
+        root.find("CoSimulation").set(name, value)
     if remove_cosimulation:
         root.remove(root.find("CoSimulation"))
     entries[md_info] = etree.tostring(root, xml_declaration=True, encoding="UTF-8",

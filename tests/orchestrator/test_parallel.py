@@ -323,10 +323,10 @@ def test_simulate_in_two_calls_continues_from_the_last_values(tmp_path, test_fmu
     original = Master.simulate
 
     def in_two(key):
-        def simulate(self, t0, h, n, observers=(), progress=None):
+        def simulate(self, t0, h, n, observers=(), progress=None, end_time=None):
             original(self, t0, h, 3)  # three steps, their rows dropped
             rows[key] = self.values["Real"].copy()
-            return original(self, t0 + 3 * h, h, n - 3, observers, progress)
+            return original(self, t0 + 3 * h, h, n - 3, observers, progress, end_time)
         return simulate
     monkeypatch.setattr(Master, "simulate", in_two("one"))
     expected = run(ssp, step_size=0.01)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import warnings
 from pathlib import Path
 
@@ -211,15 +212,30 @@ def test_a_result_too_large_for_memory_is_refused_before_any_fmu_runs(tmp_path, 
     run(ssp, step_size=0.1, stop_time=0.2, in_memory=False, output=tmp_path / "x.csv")
 
 
-def test_a_stop_time_between_two_steps_is_a_warning_naming_the_end(tmp_path, test_fmus):
-    ssp = integrator_chain(tmp_path, test_fmus)
-    with pytest.warns(SspWarning, match=r"the stop time 0\.7 s is not a whole number of "
-                                        r"steps of 0\.3 s from 0 s: the run ends at 0\.6 s"):
-        result = run(ssp, step_size=0.3, stop_time=0.7)
-    assert result["time"][-1] == pytest.approx(0.6)
+@pytest.mark.parametrize("algorithm, jobs", [("jacobi", 1), ("gauss-seidel", 1), ("jacobi", 2)])
+def test_a_stop_time_between_two_steps_ends_with_a_shorter_step(tmp_path, test_fmus,
+                                                                 algorithm, jobs):
+    ssp = integrator_chain(tmp_path, test_fmus)  # src.y = 1, i1.x = t
     with warnings.catch_warnings():
         warnings.simplefilter("error", SspWarning)
-        run(ssp, step_size=0.1, stop_time=0.7)  # 7 steps of 0.1 s, to rounding
+        result = run(ssp, step_size=0.3, stop_time=0.7, algorithm=algorithm, jobs=jobs)
+        assert len(run(ssp, step_size=0.1, stop_time=0.7)) == 8  # 7 steps, to rounding
+    np.testing.assert_array_equal(result["time"], [0.0, 0.3, 0.6, 0.7])
+    np.testing.assert_allclose(result["i1.x"], [0.0, 0.3, 0.6, 0.7], rtol=1e-15)
+
+
+def test_a_stop_time_between_two_steps_is_a_warning_for_a_fixed_step_fmu(tmp_path, test_fmus,
+                                                                       patch_md):
+    fixed = tmp_path / "Fixed.fmu"
+    shutil.copy(test_fmus["Integrator"], fixed)
+    patch_md(fixed, cosimulation={"canHandleVariableCommunicationStepSize": "false"})
+    ssp = integrator_chain(tmp_path, dict(test_fmus, Integrator=fixed))
+    with pytest.warns(SspWarning, match=r"the stop time 0\.7 s is not a whole number of "
+                                        r"steps of 0\.3 s from 0 s, and i1, i2 cannot take a "
+                                        r"shorter last step \(canHandleVariableCommunication"
+                                        r"StepSize is false\): the run ends at 0\.6 s"):
+        result = run(ssp, step_size=0.3, stop_time=0.7)
+    assert result["time"][-1] == pytest.approx(0.6)
 
 
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
