@@ -702,22 +702,18 @@ class CoopSlave(Fmi2Slave):
         return None
 
     def step_end_time(self, current_time: float, step_size: float) -> float:
-        """End time of a step, snapped to the master's grid ``t0 + k h`` when it lies on it.
+        """End time of a step: ``current_time + step_size``, the next communication point
+        (FMI 2.0, 4.2.2).
 
-        ``current_time + step_size`` differs from the master's ``t0 + (k + 1) h`` by
-        rounding (at most one unit in the last place); when the sum is within two units in
-        the last place of that grid point the grid point is used, so time-driven outputs
-        switch at the same sample the master computes. A wider tolerance would snap to a
-        drifting grid under masters whose ``step_size`` is not the nominal step: libcosim
-        passes ``t_k+1 - t_k`` of its integer-nanosecond clock (1 ms arrives as
-        0.00099999999999989 s near 2.5 s), for which ``current_time + step_size`` is already
-        exact while ``k * step_size`` lags by 3e-13 s at 2.5 s and moved the 2.5 s pulse of
-        the experiments one step late.
+        A master that keeps its clock on a grid ``t_k = t0 + k h`` passes ``t_k+1 - t_k``
+        (fmpy, libcosim, the project's orchestrator), and then the sum is ``t_k+1`` exactly,
+        so a time-driven output (the 2.5 s pulse) switches at the sample the master
+        records. No snapping to a grid of the step size: with the step sizes such a master
+        passes, which differ from ``h`` in their last bits, the grid ``t0 + k*step_size``
+        is not the master's, and snapping moved end times off it (a short last step ended
+        an ulp early).
         """
-        t_end = current_time + step_size
-        k = round((t_end - self.start_time) / step_size)
-        grid = self.start_time + k * step_size
-        return grid if abs(grid - t_end) <= 2.0 * math.ulp(grid) else t_end
+        return current_time + step_size
 
     def terminate(self):
         """fmi2Terminate: no step may follow (FMI 2.0, 4.2.4)."""

@@ -50,9 +50,25 @@ def test_every_waveform_against_its_formula():
             4.0 * t if t <= 1.0 else 4.0 - 2.0 * (t - 1.0),
         ]
         assert y == pytest.approx(expected, abs=1e-12), f"t = {t}"
-        assert s.do_step(t, h)
-        s_time_end = (k + 1) * h
-        assert s.time == s_time_end
+        # As a master on the grid t_k = k h passes it: the step ends exactly at t_k+1.
+        assert s.do_step(t, (k + 1) * h - t)
+        assert s.time == (k + 1) * h
+
+
+def test_steps_end_on_the_masters_grid_a_short_last_step_included():
+    # A master on the grid t_k = t0 + k h passes t_k+1 - t_k, and cuts the last step short
+    # at a stop time between two grid points: the FMU's time is the master's each time.
+    s, names = _slave(**{"kind[1]": "step", "start[1]": 0.7, "amplitude[1]": 1.0})
+    for t, t_next in [(0.0, 0.3), (0.3, 0.6), (0.6, 0.7)]:
+        assert s.do_step(t, t_next - t)
+        assert s.time == t_next
+    assert _y(s, names)[0] == 1.0  # the edge at 0.7 s is in the row of 0.7 s
+    s, names = _slave(**{"kind[1]": "ramp", "start[1]": 0.5, "slope[1]": 1.0})
+    t0, h = 0.5, 0.001
+    for k in range(2500):
+        t, t_next = t0 + k * h, t0 + (k + 1) * h
+        assert s.do_step(t, t_next - t)
+        assert s.time == t_next, f"step {k}"
 
 
 def test_outputs_readable_in_initialization_mode_at_start_time():

@@ -41,9 +41,11 @@ def test_libcosim_matches_orchestrator_jacobi(ssp_package, ssp_dir, name):
 def test_libcosim_matches_orchestrator_through_the_pulse(ssp_package, ssp_dir):
     """Through the 2.5 s pulse: the edge at a grid time switches at the same sample.
 
-    Before ``fmus.common.CoopSlave.step_end_time`` snapped within two ulps only, the
-    Signals FMU under libcosim reached 2.5 s as 2.4999999999997 s and the pulse came 1 ms
-    late (a 10 N difference in F_contact[3] for one step).
+    libcosim passes ``t_k+1 - t_k`` of its nanosecond clock, and the FMUs end a step at
+    ``current_time + step_size`` (``fmus.common.CoopSlave.step_end_time``): exactly the
+    next point. When the FMUs snapped to a grid of the step size, the Signals FMU under
+    libcosim reached 2.5 s as 2.4999999999997 s and the pulse came 1 ms late (a 10 N
+    difference in F_contact[3] for one step).
     """
     name, stop = "admittance_fref0_pulse", 2.7
     lc = cosim_libcosim.run(ssp_dir / f"{name}.ssd", stop_time=stop,
