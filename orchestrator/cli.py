@@ -275,6 +275,10 @@ def print_fmu_warnings(log: list[str], who: str = "orchestrator run") -> None:
               file=sys.stderr)
 
 
+#: The signals :func:`stop_on_signals` received during the current command.
+_SIGNALLED: list[int] = []
+
+
 @contextlib.contextmanager
 def stop_on_signals():
     """SIGINT and SIGTERM end a run cleanly: the first asks the master to stop
@@ -286,6 +290,7 @@ def stop_on_signals():
     def handler(signum, frame):
         signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT
                       else signal.SIG_DFL)
+        _SIGNALLED.append(signum)
         request_stop(signal.Signals(signum).name)
 
     clear_stop_request()
@@ -363,6 +368,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     handlers = {"run": _run, "validate": _validate, "info": _info}
+    _SIGNALLED.clear()
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning(args.command)
@@ -371,6 +377,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"orchestrator {args.command}: interrupted: {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.reason, signal.SIGINT))
     except SspError as exc:
+        if _SIGNALLED:  # stopping: a second Ctrl-C ended a Python FMU's call (fmi2Fatal)
+            print(f"orchestrator {args.command}: interrupted in an FMU call: {exc}",
+                  file=sys.stderr)
+            return 128 + _SIGNALLED[-1]
         print(f"orchestrator {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import time
 import zipfile
 
 import numpy as np
@@ -194,6 +196,31 @@ def test_python_dash_m_no_traceback_and_no_progress_bar_off_a_terminal(tmp_path,
     assert done.returncode == 1
     assert done.stderr.startswith("orchestrator validate: error: ")
     assert "Traceback" not in done.stderr
+
+
+def test_a_second_ctrl_c_inside_a_python_fmu_is_an_interrupt_not_an_error(tmp_path,
+                                                                          test_fmus):
+    # Each step of f sleeps 50 ms: the first SIGINT asks the run to stop at the end of
+    # its chunk of 50 steps, the second lands inside f's Python (pythonfmu turns the
+    # KeyboardInterrupt into fmi2Fatal). Either way it is the user's stop: exit 130.
+    comps = [("src", "Source", [OUT], []),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.0), ("mode", "Integer", 5)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    process = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator", "run", str(ssp), "--step-size", "0.1",
+         "--stop-time", "1000", "-o", str(tmp_path / "slow.csv"), "--no-progress"],
+        cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        time.sleep(2.0)  # started and stepping
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, err
+    assert "orchestrator run: error" not in err and "orchestrator run: interrupted" in err
 
 
 def test_progress_bar_only_on_a_terminal(tmp_path, test_fmus, monkeypatch):

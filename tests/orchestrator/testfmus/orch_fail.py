@@ -6,9 +6,11 @@ as ``fmi2Discard``); ``mode`` 1: ``do_step`` raises ``RuntimeError`` (reported a
 code would end it: only for worker processes). The step starting at ``t`` fails when
 ``t >= fail_time``. ``mode`` 3: no step fails; each from ``fail_time`` on logs an
 fmi2Warning instead. ``mode`` 4: no step fails; ``fmi2Terminate`` raises (fmi2Fatal).
+``mode`` 5: no step fails; each from ``fail_time`` on sleeps 50 ms (a slow FMU).
 """
 
 import os
+import time
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
@@ -40,6 +42,9 @@ class Fail(Fmi2Slave):
         if self.mode == 4:
             return True
         if current_time >= self.fail_time - 1e-12:
+            if self.mode == 5:
+                time.sleep(0.05)
+                return True
             if self.mode == 3:
                 self.log(f"Fail: warning at t = {current_time:g} s", Fmi2Status.warning)
                 return True
