@@ -337,21 +337,36 @@ class CsvObserver:
 
     def _salvage(self) -> str:
         """After the writer process died without a word: cut the file back to its last
-        complete row and say how many rows it holds, up to what time."""
+        complete row and say how many rows it holds, up to what time (read in blocks:
+        the file may be larger than memory). A file the run has not begun is left as it
+        is (an earlier run's results)."""
+        if not self._begun:
+            return "no row was written"
+        block = 1 << 20
         try:
             with open(self.path, "rb+") as file:
-                data = file.read()
-                end = data.rfind(b"\n") + 1
+                newlines, end, tail, last_line = 0, 0, b"", b""
+                while chunk := file.read(block):
+                    count = chunk.count(b"\n")
+                    if count:
+                        newlines += count
+                        cut = chunk.rfind(b"\n") + 1
+                        # The last complete line: what follows the newline before it.
+                        line = (tail + chunk[:cut]).rstrip(b"\n")
+                        last_line, tail = line[line.rfind(b"\n") + 1:], chunk[cut:]
+                        end = file.tell() - len(chunk) + cut
+                    else:
+                        tail += chunk
                 file.truncate(end)
         except OSError as exc:
             return f"the file could not be read back ({exc.strerror or exc})"
-        lines = data[:end].splitlines()[1:]  # after the header
-        if not lines:
+        rows = newlines - 1  # after the header
+        if rows <= 0:
             return "the file holds no row"
-        last = lines[-1].split(b",", 1)[0].decode("ascii", "replace")
+        last = last_line.split(b",", 1)[0].decode("ascii", "replace")
         sent = (f" ({self.rows_written} were handed to the writer)"
-                if self.rows_written != len(lines) else "")
-        return f"the file holds {len(lines)} complete rows, the last at t = {last} s{sent}"
+                if self.rows_written != rows else "")
+        return f"the file holds {rows} complete rows, the last at t = {last} s{sent}"
 
     def finish(self) -> None:
         """Write what is buffered, close the file or wait for the writer (idempotent).

@@ -151,6 +151,30 @@ def test_a_killed_writer_leaves_the_complete_rows_and_says_how_many(tmp_path):
     np.testing.assert_array_equal(read_csv(path)["time"], rows(4)[:, 0])
 
 
+def test_a_writer_killed_before_the_first_row_leaves_an_earlier_file_alone(tmp_path):
+    path = tmp_path / "earlier.csv"
+    path.write_text("time,x\n0.0,1.0\nno newline at the end")
+    observer = CsvObserver(path, writer="process")
+    observer.start(COLUMNS, 100)
+    observer._process.kill()
+    observer._process.wait()
+    observer.finish()
+    assert path.read_text() == "time,x\n0.0,1.0\nno newline at the end"
+
+
+def test_the_salvage_of_a_large_file_reads_it_in_blocks(tmp_path):
+    # Rows across the 1 MiB blocks, a last one cut in the middle.
+    path = tmp_path / "large.csv"
+    rows_text = "".join(f"{k / 1000!r},{'7' * (k % 50)}\n" for k in range(200_000))
+    path.write_text("time,a\n" + rows_text + "200.0,77")
+    observer = CsvObserver(path)
+    observer._begun = True  # as after the first row
+    observer.rows_written = 200_000
+    assert observer._salvage() == "the file holds 200000 complete rows, the last at t = " \
+                                  "199.999 s"
+    assert path.read_text() == "time,a\n" + rows_text
+
+
 def test_unknown_writer_is_a_value_error(tmp_path):
     with pytest.raises(ValueError, match="writer must be one of"):
         CsvObserver(tmp_path / "x.csv", writer="thread")
