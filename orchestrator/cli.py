@@ -23,12 +23,13 @@ experiment rule: start time = --start-time, else the SSD DefaultExperiment start
 else 0 s; stop time = --stop-time, else the SSD stopTime, else an error; step size =
 --step-size, else the SSD (a stepSize attribute in a DefaultExperiment annotation, or
 libcosim's osp:FixedStepAlgorithm baseStepSize), else the smallest DefaultExperiment
-stepSize of the FMUs, else an error. The run makes floor((stop - start)/h) steps of h,
-t_k = start + k*h from an integer counter, then, when stop lies between two of these
-points, one shorter step to stop (if every FMU can handle a variable communication step
-size; else it ends before stop, with a warning). A start time other than 0 starts every
-FMU at that time from its initial state (its parameters and start values): it shifts the
-experiment's clock, it does not resume a run from its state at that time."""
+stepSize of the FMUs, else an error. The run makes the whole steps of h that end by
+stop (within 1e-9 h), t_k = start + k*h from an integer counter, then, when stop lies
+between two of these points, one shorter step to stop (if every FMU can handle a
+variable communication step size; else it ends before stop, with a warning). A start
+time other than 0 starts every FMU at that time from its initial state (its parameters
+and start values): it shifts the experiment's clock, it does not resume a run from its
+state at that time."""
 
 
 def _positive_float(text: str) -> float:

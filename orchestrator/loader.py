@@ -255,7 +255,7 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "order": [v.name for v in listed],
                 "overridden": {} if alone is None else {
                     k: given.get(k, starts[k]) for k, v in c.parameters.items()
-                    if k in starts and v != given.get(k, starts[k])}}
+                    if k in starts and not _same(v, given.get(k, starts[k]))}}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -275,6 +275,11 @@ def info(path: str | os.PathLike, ssd: str | None = None,
             "components": components,
             "connections": conns,
         }
+
+
+def _same(a, b) -> bool:
+    """Equal values, two NaNs included."""
+    return a == b or (a != a and b != b)
 
 
 def format_info(description: dict) -> str:

@@ -18,11 +18,12 @@ Algorithms (one communication step from ``t_k = t0 + k*h`` to ``t_k+1``, ``k`` a
 integer counter, so that no rounding accumulates over the steps). ``fmi2DoStep`` gets
 ``t_k`` and the step size ``t_k+1 - t_k``, as fmpy and libcosim pass it: FMI 2.0 (4.2.2)
 has the slave integrate up to ``t_k + h_k``, which must be the next communication point,
-and the difference of two neighbouring grid points is exact (Sterbenz; for points of one
-sign), so ``t_k + h_k == t_k+1``.
-With ``h_k = h`` the step would end an ulp short of the next point (``9*0.3 + 0.3`` is
-below ``3.0``) and an FMU's event at exactly ``3.0 s`` fell into the step after. ``h_k``
-differs from ``h`` in its last bits only.
+and ``t_k + h_k`` is ``t_k+1`` (exactly wherever Sterbenz's lemma makes the difference
+exact, ``t_k+1 / 2 <= t_k``, which is every step after the first from ``t0 = 0``). With
+``h_k = h`` the step would end an ulp short of the next point (``9*0.3 + 0.3`` is below
+``3.0``) and an FMU's event at exactly ``3.0 s`` fell into the step after. ``h_k``
+differs from ``h`` in its last bits only; a stop time between two grid points gets a
+last, shorter step (``end_time`` of :meth:`Master.simulate`).
 
 - Jacobi: every component sets its inputs from the outputs of ``t_k``, then every
   component steps, then every component's outputs are read. Each connection adds one
@@ -844,6 +845,11 @@ class Master:
         """
         if step_size <= 0.0:
             raise ValueError(f"step_size must be > 0 s, got {step_size}")
+        if end_time is not None and n_steps > 0 and not (
+                start_time + (n_steps - 1) * step_size < end_time
+                <= start_time + n_steps * step_size):
+            raise ValueError(f"end_time {end_time} s must lie in the last of the {n_steps} "
+                             f"steps of {step_size} s from {start_time} s")
         observe = [o.observe for o in observers]
         if self.timing is not None:
             observe = [self._keep_observer(f) for f in observe]

@@ -56,6 +56,7 @@ worker wrote before answering the step before; refused elsewhere).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import gc
 import mmap
 import os
@@ -244,7 +245,10 @@ class LogTail:
         self.written = memoryview(buffer)[offset:offset + 8].cast("q")
 
     def write(self, line: str) -> None:
-        data = line.replace("\n", " ").encode("utf-8", "replace")[:self.size // 4] + b"\n"
+        data = line.replace("\n", " ").encode("utf-8", "replace")
+        if len(data) > self.size // 4:  # cut on a character's boundary
+            data = data[:self.size // 4].decode("utf-8", "ignore").encode("utf-8")
+        data += b"\n"
         total = self.written[0]
         at = total % self.size
         first = min(len(data), self.size - at)
@@ -254,8 +258,8 @@ class LogTail:
         self.written[0] = total + len(data)
 
     def lines(self, since: int = 0) -> list[str]:
-        """The lines kept of those written after ``since`` bytes (a line the ring has
-        partly overwritten is left out)."""
+        """The lines kept of those written after ``since`` bytes; once the ring has
+        wrapped, its oldest line is left out (the ring may have overwritten its start)."""
         total = self.written[0]
         begin = max(since, total - self.size)
         if begin >= total:
@@ -419,8 +423,11 @@ class _Worker:
 
     def _died(self, during: str = "", time: float | None = None) -> SimulationError:
         if self.dead is None and self.broken and self.process.poll() is None:
-            # The stream was cut by an interrupt: the worker is alive but unusable.
+            # The stream was cut by an interrupt: the worker is alive but unusable. Ended
+            # before its log is read (it could be writing to it).
             self.process.kill()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=_EXIT_TIMEOUT)
             self.dead = "was killed: its connection was cut in the middle of a request"
         if self.dead is None:
             self.dead = self.what_ended()

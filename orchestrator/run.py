@@ -11,8 +11,9 @@ Experiment rule. Start time: ``start_time`` argument, else the SSD DefaultExperi
 ``stopTime``, else an error. Step size: ``step_size`` argument, else the SSD
 (``stepSize`` annotation of its DefaultExperiment or system), else the smallest
 ``DefaultExperiment stepSize`` of the FMUs, else an error. The number of steps is
-``n = floor((stop - start)/h)`` (with a 1e-9 relative slack, so 1 s / 0.1 s is 10
-steps). A stop time between two points of that grid gets one more step, shorter than
+``n``, the most whose end ``start + n*h`` is not after ``stop`` by more than ``1e-9 h``
+(so 0.7 s / 0.1 s is 7 steps; a last point just after ``stop`` is taken as ``stop``).
+A stop time between two points of that grid gets one more step, shorter than
 ``h``, that ends at ``stop`` (as fmpy does), when every FMU declares
 ``canHandleVariableCommunicationStepSize``; else the run ends at ``start + n*h`` with an
 :class:`~orchestrator.errors.SspWarning` saying so. No run goes past ``stop``.
@@ -97,8 +98,19 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
         raise ExperimentError(f"{where}: {stop - t0:g} s at a step of {h:g} s is {steps:.3g} "
                               f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "
                               "unit?)")
-    n_steps = int(math.floor(steps * (1.0 + 1e-9) + 1e-9))
-    return float(t0), float(stop), float(h), n_steps
+    return float(t0), float(stop), float(h), step_count(t0, stop, h)
+
+
+def step_count(t0: float, stop: float, h: float) -> int:
+    """Whole steps of ``h`` from ``t0`` that end by ``stop``, a grid point within
+    ``1e-9 h`` after it included (0.7 s / 0.1 s is 7 steps although ``7*0.1 > 0.7``): an
+    absolute slack, not one that grows with the number of steps."""
+    n_steps = int(math.floor((stop - t0) / h))
+    while t0 + (n_steps + 1) * h <= stop + 1e-9 * h:
+        n_steps += 1
+    while n_steps > 0 and t0 + n_steps * h > stop + 1e-9 * h:
+        n_steps -= 1
+    return n_steps
 
 
 def last_steps(t0: float, stop: float, h: float, n_steps: int,
@@ -107,8 +119,8 @@ def last_steps(t0: float, stop: float, h: float, n_steps: int,
     docstring: ``(steps, end time, why it ends before stop)``, the last None when it
     ends at ``stop``."""
     end = t0 + n_steps * h
-    if not stop - end > 1e-9 * h:
-        return n_steps, end, None
+    if not stop - end > 1e-9 * h:  # on the grid, to rounding: a point just after stop is stop
+        return n_steps, min(end, stop), None
     fixed = sorted(name for name, m in models.items() if not m.variable_step)
     if not fixed:
         return n_steps + 1, stop, None

@@ -494,7 +494,7 @@ def simulate(exp: Experiment | str, step_size: float = STEP_SIZE, stop_time: flo
     step_size : float
         Step ``h``, s. Time is ``t_k = start_time + k h`` (integer counter).
     stop_time : float
-        End, s: ``n = floor((stop - start)/h)`` steps (with the orchestrator's 1e-9 slack).
+        End, s: the orchestrator's whole steps (``orchestrator.run.step_count``).
     ordering : {"jacobi", "immediate"}
         See the module docstring.
     overrides : mapping, optional
@@ -531,7 +531,9 @@ def simulate(exp: Experiment | str, step_size: float = STEP_SIZE, stop_time: flo
     wires = _Wires(exp)
     order = [c for c in _DEPENDENCY_ORDER if c in blocks]
     record = list(wiring.components(exp))
-    n_steps = int(np.floor((stop_time - start_time) / step_size * (1.0 + 1e-9) + 1e-9))
+    from orchestrator.run import step_count  # the same steps as the orchestrator's
+
+    n_steps = step_count(start_time, stop_time, step_size)
 
     # t_0: the initialization's fixed point, the feedthrough chain in dependency order.
     published: dict[str, dict[str, np.ndarray]] = {}

@@ -58,7 +58,7 @@ def calls(tmp_path: Path) -> list[str]:
 def test_parameters_of_every_type_and_the_closed_form(tmp_path, test_fmus, c_fmu, algorithm,
                                                       jobs):
     # The record has no ILLEGAL line: every step starts where the last one ended (on the
-    # grid of 0.1 s, 3*0.1 + 0.1 is not 4*0.1).
+    # grid of 0.1 s, 5*0.1 + 0.1 is not 6*0.1).
     ssp = package(tmp_path, test_fmus, c_fmu, gain=True,
                   c_params=(w.parameter("k", "Real", 3.0), w.parameter("n0", "Integer", 5),
                             w.parameter("hold", "Boolean", False)))

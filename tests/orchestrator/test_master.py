@@ -79,6 +79,22 @@ def test_time_comes_from_an_integer_counter():
     assert slaves["i1"].step_times == [k * 0.1 for k in range(10)]
 
 
+def test_an_end_time_outside_the_last_step_is_refused():
+    slaves, links = chain(1)
+    config = system(slaves, links)
+    master = Master(config, slaves)
+    master.initialize(0.0, 1.0)
+    try:
+        for end in (0.85, 1.05):  # the last of 10 steps of 0.1 s is (0.9, 1.0]
+            with pytest.raises(ValueError, match="end_time .* must lie in the last of the 10 "
+                                                 "steps of 0.1 s from 0.0 s"):
+                master.simulate(0.0, 0.1, 10, end_time=end)
+        assert master.simulate(0.0, 0.1, 10, end_time=0.95) == 10
+        assert slaves["i1"].v["x"] == pytest.approx(0.95, rel=1e-15)
+    finally:
+        master.close()
+
+
 def test_initialization_through_a_feedthrough_chain_declared_backwards():
     # g2.y = 5 * g1.y = 5 * 3 * src.y = 30 at t0 already: no input starts at 0.0.
     slaves = {"g2": gain("g2", 5.0), "g1": gain("g1", 3.0), "src": source("src", 2.0)}

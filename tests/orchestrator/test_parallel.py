@@ -365,6 +365,8 @@ def test_the_log_tail_keeps_the_last_whole_lines_of_the_ring():
     assert kept == lines[-len(kept):] and len(kept) == 64 // 11
     tail.write("x" * 100)  # cut at a quarter of the ring
     assert tail.lines()[-1] == "x" * 16
+    tail.write("a" + "ü" * 20)  # cut on a character's boundary: 15 of the 16 bytes
+    assert tail.lines()[-1] == "a" + "ü" * 7
     assert buffer[:8] == bytes(8)  # what lies before the tail is left alone
     tail.release()
 

@@ -224,6 +224,26 @@ def test_a_stop_time_between_two_steps_ends_with_a_shorter_step(tmp_path, test_f
     np.testing.assert_allclose(result["i1.x"], [0.0, 0.3, 0.6, 0.7], rtol=1e-15)
 
 
+@pytest.mark.parametrize("t0, stop, h, n", [
+    (0.0, 0.7, 0.1, 7),  # 7*0.1 > 0.7 by an ulp: still 7 steps
+    (0.0, 1.0, 0.1, 10), (0.0, 8.0, 0.001, 8000), (0.5, 10.0, 0.25, 38),
+    (0.0, 0.05, 0.1, 0), (-0.1, 0.2, 0.1, 3),
+    (0.0, 1.0 - 2e-9, 0.1, 9),  # 2e-8 h short of 10 steps: the slack is absolute
+    (0.0, 999_999.9999, 0.01, 99_999_999),  # a relative slack would reach 1e6 s
+])
+def test_step_count_never_ends_after_the_stop_time_by_more_than_1e_9_h(t0, stop, h, n):
+    from orchestrator.run import step_count
+
+    assert step_count(t0, stop, h) == n
+    assert t0 + n * h <= stop + 1e-9 * h < t0 + (n + 1) * h
+
+
+def test_a_last_grid_point_just_after_the_stop_time_is_the_stop_time(tmp_path, test_fmus):
+    ssp = integrator_chain(tmp_path, test_fmus)
+    result = run(ssp, step_size=0.1, stop_time=1.0 - 1e-11)
+    assert len(result) == 11 and result["time"][-1] == 1.0 - 1e-11
+
+
 def test_a_stop_time_between_two_steps_is_a_warning_for_a_fixed_step_fmu(tmp_path, test_fmus,
                                                                        patch_md):
     fixed = tmp_path / "Fixed.fmu"
