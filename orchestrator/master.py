@@ -18,12 +18,12 @@ Algorithms (one communication step from ``t_k = t0 + k*h`` to ``t_k+1``, ``k`` a
 integer counter, so that no rounding accumulates over the steps). ``fmi2DoStep`` gets
 ``t_k`` and the step size ``t_k+1 - t_k``, as fmpy and libcosim pass it: FMI 2.0 (4.2.2)
 has the slave integrate up to ``t_k + h_k``, which must be the next communication point,
-and ``t_k + h_k`` is ``t_k+1`` (exactly wherever Sterbenz's lemma makes the difference
-exact, ``t_k+1 / 2 <= t_k``, which is every step after the first from ``t0 = 0``). With
-``h_k = h`` the step would end an ulp short of the next point (``9*0.3 + 0.3`` is below
-``3.0``) and an FMU's event at exactly ``3.0 s`` fell into the step after. ``h_k``
-differs from ``h`` in its last bits only; a stop time between two grid points gets a
-last, shorter step (``end_time`` of :meth:`Master.simulate`).
+and ``t_k + h_k`` is ``t_k+1``: exactly wherever the difference is exact (Sterbenz's
+lemma, ``t_k+1 / 2 <= t_k``, and trivially from 0: every step of a run from ``t0 = 0``),
+to rounding elsewhere. With ``h_k = h`` the step would end an ulp short of the next
+point (``9*0.3 + 0.3`` is below ``3.0``) and an FMU's event at exactly ``3.0 s`` fell into
+the step after. ``h_k`` differs from ``h`` in its last bits only; a stop time between two
+grid points gets a last, shorter step (``end_time`` of :meth:`Master.simulate`).
 
 - Jacobi: every component sets its inputs from the outputs of ``t_k``, then every
   component steps, then every component's outputs are read. Each connection adds one

@@ -37,9 +37,9 @@ freed) and the first in the sequential step's order (set, step, get; component o
 is reported. A worker that dies (a crash in an FMU) ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming its components, how it ended and
 the step, with the last lines its FMUs logged (kept in memory it shares with the master,
-:class:`LogTail`); the rows before are kept. Workers ignore SIGINT and SIGTERM from their start
-(:func:`orchestrator.process.spawn_deaf`): the master's stop request ends the run and
-then the workers;
+:class:`LogTail`); the rows before are kept. Workers ignore SIGINT and SIGTERM from
+their start (:func:`orchestrator.process.spawn_deaf`): the master's stop request ends
+the run and then the workers;
 a step still running when a second Ctrl-C cuts the loop gets :data:`_TEARDOWN_TIMEOUT`
 seconds before its worker is killed. A worker whose master dies ends too: on Linux the
 kernel kills it at once (``PR_SET_PDEATHSIG``), even in the middle of an FMU call;
