@@ -56,6 +56,7 @@ worker wrote before answering the step before; refused elsewhere).
 from __future__ import annotations
 
 import atexit
+import collections
 import contextlib
 import gc
 import mmap
@@ -99,7 +100,7 @@ _CONTROL_BYTES = 64
 #: Bytes of a worker's FMU log kept, after its control block in the same shared mapping,
 #: for the master to quote when the worker crashes (:class:`LogTail`).
 _LOG_TAIL_BYTES = 16 * 1024
-_MAPPED_BYTES = _CONTROL_BYTES + 8 + _LOG_TAIL_BYTES
+_MAPPED_BYTES = _CONTROL_BYTES + 16 + _LOG_TAIL_BYTES
 #: Commands: a step reading the first value buffer (writing the second), leave the
 #: stepping loop, a step reading the second buffer (see Master._run_parallel).
 STEP, _LEAVE, STEP_B = 1, 2, 3
@@ -231,37 +232,42 @@ _FMI_NAMES = {"setup_experiment": "fmi2SetupExperiment",
 class LogTail:
     """The last lines of a log, in ``buffer`` (a mapping another process may share).
 
-    Layout: the number of bytes ever written (int64), then a ring of the rest of the
-    buffer holding the last of them, one line each, ``\n``-terminated. A worker writes
-    each message of its FMUs as it arrives (:func:`orchestrator.build.mirror_log`), so
-    its master can read them after the worker crashed, the messages since its last
-    request included. A line longer than a quarter of the ring is cut.
+    Layout from ``offset``: the number of bytes ever written and where the oldest line
+    the ring still holds whole starts (two int64), then a ring of the rest of the buffer
+    holding the last lines, each ``\n``-terminated. A worker writes each message of its
+    FMUs as it arrives (:func:`orchestrator.build.mirror_log`), so its master can read
+    them after the worker crashed, the messages since its last request included. A line
+    longer than a quarter of the ring is cut (on a character's boundary).
     """
 
     def __init__(self, buffer: mmap.mmap, offset: int):
         self.buffer = buffer
-        self.start = offset + 8
+        self.start = offset + 16
         self.size = len(buffer) - self.start
-        self.written = memoryview(buffer)[offset:offset + 8].cast("q")
+        self.header = memoryview(buffer)[offset:offset + 16].cast("q")  # written, oldest
+        self._starts: collections.deque[int] = collections.deque()  # the writer's
 
     def write(self, line: str) -> None:
         data = line.replace("\n", " ").encode("utf-8", "replace")
-        if len(data) > self.size // 4:  # cut on a character's boundary
+        if len(data) > self.size // 4:
             data = data[:self.size // 4].decode("utf-8", "ignore").encode("utf-8")
         data += b"\n"
-        total = self.written[0]
+        total = self.header[0]
         at = total % self.size
         first = min(len(data), self.size - at)
         self.buffer[self.start + at:self.start + at + first] = data[:first]
         if first < len(data):
             self.buffer[self.start:self.start + len(data) - first] = data[first:]
-        self.written[0] = total + len(data)
+        self._starts.append(total)
+        while self._starts[0] < total + len(data) - self.size:  # overwritten in part
+            self._starts.popleft()
+        self.header[1] = self._starts[0]
+        self.header[0] = total + len(data)
 
     def lines(self, since: int = 0) -> list[str]:
-        """The lines kept of those written after ``since`` bytes; once the ring has
-        wrapped, its oldest line is left out (the ring may have overwritten its start)."""
-        total = self.written[0]
-        begin = max(since, total - self.size)
+        """The whole lines kept of those written after ``since`` bytes."""
+        total, oldest = self.header[0], self.header[1]
+        begin = max(since, oldest)
         if begin >= total:
             return []
         at, end = begin % self.size, total % self.size
@@ -270,12 +276,15 @@ class LogTail:
         else:
             data = (self.buffer[self.start + at:self.start + self.size]
                     + self.buffer[self.start:self.start + end])
-        if begin > since:  # the ring overwrote the start of this line
-            data = data[data.find(b"\n") + 1:]
         return data.decode("utf-8", "replace").splitlines()
 
+    @property
+    def written(self) -> int:
+        """Bytes written so far (a mark for :meth:`lines`)."""
+        return self.header[0]
+
     def release(self) -> None:
-        self.written.release()
+        self.header.release()
 
 
 class _Worker:
@@ -614,7 +623,7 @@ class WorkerPool:
             try:
                 for worker in pool.workers:
                     worker.request("claim", timeout=_EXIT_TIMEOUT)
-                    worker.log_since = worker.log.written[0]
+                    worker.log_since = worker.log.written
             except (SimulationError, WorkerError):  # it died meanwhile
                 pool.close()
                 continue

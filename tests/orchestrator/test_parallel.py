@@ -351,7 +351,7 @@ def test_a_worker_that_dies_ends_the_run_naming_its_components(tmp_path, test_fm
 
 
 def test_the_log_tail_keeps_the_last_whole_lines_of_the_ring():
-    buffer = mmap.mmap(-1, 8 + 8 + 64)  # 8 bytes before it, the count, a 64-byte ring
+    buffer = mmap.mmap(-1, 8 + 16 + 64)  # 8 bytes before it, its header, a 64-byte ring
     tail = parallel.LogTail(buffer, 8)
     assert tail.lines() == []
     tail.write("first")
@@ -359,10 +359,13 @@ def test_the_log_tail_keeps_the_last_whole_lines_of_the_ring():
     assert tail.lines() == ["first", "two lines"]
     assert tail.lines(since=len("first\n")) == ["two lines"]
     lines = [f"line {k:02d} ü" for k in range(20)]  # 11 bytes each: the ring wraps
-    for line in lines:
+    for k, line in enumerate(lines):
         tail.write(line)
-    kept = tail.lines()
-    assert kept == lines[-len(kept):] and len(kept) == 64 // 11
+        kept = tail.lines()
+        # Every line that fits whole is kept, and only whole lines.
+        assert kept == ["first", "two lines", *lines[:k + 1]][-len(kept):]
+        held = sum(len(x.encode()) + 1 for x in kept)
+        assert held == tail.written if tail.written <= 64 else held > 64 - 11
     tail.write("x" * 100)  # cut at a quarter of the ring
     assert tail.lines()[-1] == "x" * 16
     tail.write("a" + "ü" * 20)  # cut on a character's boundary: 15 of the 16 bytes
