@@ -172,8 +172,9 @@ def _did_you_mean(flat: Flat, name: str) -> str:
 
 
 class _NoMatch(str):
-    """The reason :func:`_targets` gives for a name that matches nothing (a warning for a
-    package's binding, not a problem)."""
+    """The reason :func:`_targets` gives for a name that reaches no FMU variable: it
+    matches nothing, or a system connector that no connection leads on to an FMU (a
+    warning for a package's binding, not a problem)."""
 
 
 _NO_MATCH = _NoMatch("no element or system connector of that name")
@@ -203,7 +204,7 @@ def _targets(flat: Flat, path: tuple, system: SystemDef, name: str,
             if comp is not None:
                 found.append((comp, end[2], affine, f"system connector {name!r}", unit))
         if not found:
-            return f"system connector {name!r} is connected to no FMU variable"
+            return _NoMatch(f"system connector {name!r} is connected to no FMU variable")
         return found
     best = None
     for element in system.elements:
@@ -367,9 +368,10 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
                     problems.append(f"{where}: {name!r}: {targets} in system {scope!r}"
                                     f"{_did_you_mean(flat, name)}")
                 elif isinstance(targets, _NoMatch):
+                    reason = ("matches no element or system connector"
+                              if targets is _NO_MATCH else f"reaches no FMU: {targets}")
                     flat.warnings.append(f"{where}: parameter {name!r} bound at {scope!r} "
-                                         f"matches no element or system connector: the "
-                                         f"binding of it is ignored")
+                                         f"{reason}: the binding of it is ignored")
                 else:
                     problems.append(f"{where}: parameter {name!r} bound at {scope!r}: "
                                     f"{targets}")

@@ -261,6 +261,26 @@ def test_names_that_match_nothing_are_ignored_with_a_warning(make_package):
     assert sorted(str(c.message) for c in caught) == sorted(expected)
 
 
+def test_a_value_for_a_system_connector_that_leads_nowhere_is_ignored_with_a_warning(
+        make_package):
+    # As OMSimulator's testsuite writes it (toplevelparameter2): a top-level parameter
+    # connector no connection leads to an FMU. Given with --set, the name is an error.
+    text = w.ssd(w.system("root", [gain("g", inline(real("k", 2.0)))],
+                          system_connectors=[w.connector("S", "parameter")],
+                          params=w.bindings(inline(real("S", 1.0)))))
+    with pytest.warns(SspWarning) as caught:
+        config = load(make_package({"SystemStructure.ssd": text}, fmus=["Gain"]))
+    assert config.components["g"].parameters == {"k": 2.0}
+    line = w.line_of(text, 'name="S"', 2)
+    assert [str(c.message) for c in caught] == [
+        f"SystemStructure.ssd:{line} <Parameter>: parameter 'S' bound at 'root' reaches no "
+        f"FMU: system connector 'S' is connected to no FMU variable: the binding of it is "
+        f"ignored"]
+    with pytest.raises(SystemStructureError, match="override S=3: 'S': system connector 'S' "
+                                                   "is connected to no FMU variable"):
+        load(make_package({"SystemStructure.ssd": text}, fmus=["Gain"]), parameters={"S": 3})
+
+
 def test_thousands_of_unmatched_names_give_twenty_warnings_and_a_count(make_package):
     names = [real(f"nope{k}", 1.0) for k in range(2000)]
     text = w.ssd(w.system("root", [gain("g", inline(*names))]))
