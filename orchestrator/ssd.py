@@ -202,6 +202,8 @@ class SsdDocument:
     units: dict[str, Unit]
     experiment: DefaultExperimentDef
     problems: list[str] = field(default_factory=list)
+    #: What was tolerated (an empty list element other tools write), for SspWarnings.
+    warnings: list[str] = field(default_factory=list)
 
 
 # ----------------------------------------------------------------------------- XML layer
@@ -289,11 +291,48 @@ def schema_problems(root: etree._Element, kind: str, display: str) -> list[str]:
                                 f"{newer['type']} is a type of SSP 2.0 (for FMI 3.0), not "
                                 f"supported: the types are those of SSP 1.0 and FMI 2.0 "
                                 f"(Real, Integer, Boolean, String, Enumeration)")
+            elif _SSP2_DIMENSION.match(entry.message):
+                problems.append(f"{display}:{entry.line}: <ssc:Dimension>: arrays "
+                                f"(ssc:Dimension) are SSP 2.0 (for FMI 3.0), not supported: "
+                                f"connectors and parameters are scalars in SSP 1.0")
             else:
-                problems.append(f"{display}:{entry.line}: schema: {entry.message}")
+                problems.append(f"{display}:{entry.line}: schema: {entry.message}"
+                                f"{_order_hint(checked, entry)}")
     return problems
 
 
+#: The order of the children of the SSD elements whose order other tools get wrong.
+_ORDERS = {
+    "System": "Connectors, ElementGeometry, ParameterBindings, Elements, Connections, "
+              "SignalDictionaries, SystemGeometry, GraphicalElements, Annotations",
+    "Component": "Connectors, ElementGeometry, ParameterBindings, Annotations",
+    "SystemStructureDescription": "System, Enumerations, Units, DefaultExperiment, "
+                                  "Annotations",
+}
+
+
+def _order_hint(root: etree._Element, entry) -> str:
+    """For an element "not expected" in an ``ssd:System``, ``ssd:Component`` or the root:
+    the order the schema wants its children in (an element before it may be the one out
+    of place, an ``ssd:Annotations`` before ``ssd:Elements``, say)."""
+    if "This element is not expected" not in entry.message:
+        return ""
+    match = re.match(r"Element '(\{[^}]*\}\w+)'", entry.message)
+    if match is None:
+        return ""
+    for elem in root.iter(match[1]):
+        parent = elem.getparent()
+        if elem.sourceline == entry.line and parent is not None:
+            order = _ORDERS.get(etree.QName(parent).localname)
+            if order and etree.QName(parent).namespace == SSD:
+                return (f" (in <ssd:{etree.QName(parent).localname}> the elements go in "
+                        f"this order: {order}; the one before it may be out of place)")
+    return ""
+
+
+#: A schema error about the array dimension SSP 2.0 adds (ssc:Dimension, after FMI 3.0).
+_SSP2_DIMENSION = re.compile(
+    r"Element '\{http://ssp-standard\.org/SSP1/SystemStructure\w*\}Dimension'")
 #: A schema error about an element of a type SSP 2.0 adds (its GTypeChoice, after FMI 3.0).
 _SSP2_TYPE = re.compile(
     r"Element '\{http://ssp-standard\.org/SSP1/SystemStructure(?P<ns>Common|ParameterValues)"
@@ -594,6 +633,7 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     """
     tree = parse_xml(path, display)
     root = tree.getroot()
+    tolerated = _drop_empty_lists(root, display)
     problems = schema_problems(root, "ssd", display)
     if problems:
         raise SystemStructureError(problems, display)
@@ -611,7 +651,28 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     if experiment.step_size is None:
         experiment.step_size = _step_size(system_elem, display, problems)
     return SsdDocument(display, root.get("name"), root.get("version"), system, units,
-                       experiment, problems)
+                       experiment, problems, tolerated)
+
+
+#: List elements the SSP 1.0 schema wants one child in at least, which libcosim's and
+#: OMSimulator's files sometimes hold empty; an empty one means nothing, so it is dropped.
+_LISTS = {f"{{{SSD}}}{name}" for name in ("Connections", "Connectors", "Elements",
+                                          "ParameterBindings", "Annotations")}
+_LISTS.add(f"{{{SSC}}}Annotations")
+
+
+def _drop_empty_lists(root: etree._Element, display: str) -> list[str]:
+    """Remove the empty list elements of :data:`_LISTS` (no child element, whatever text,
+    comments or processing instructions they hold); one warning each."""
+    found = [e for e in root.iter(*_LISTS) if not any(isinstance(c.tag, str) for c in e)]
+    dropped = []
+    for elem in found:
+        name = etree.QName(elem)
+        prefix = "ssc" if name.namespace == SSC else "ssd"
+        dropped.append(f"{display}:{elem.sourceline}: an empty <{prefix}:{name.localname}> "
+                       f"(the SSP 1.0 schema wants at least one element in it) is ignored")
+        elem.getparent().remove(elem)
+    return dropped
 
 
 def read_ssv(path: Path, display: str) -> ParameterSet:

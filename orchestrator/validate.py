@@ -383,6 +383,7 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     flat = Flat(doc, package)
     for p in doc.problems:
         flat.problems.append((_line_of(p), p))
+    flat.warnings.extend(doc.warnings)
     _expand(flat, doc.system, (doc.file,), ())
     _walk(flat, doc.system, ())
     _once_per_process(flat)
@@ -470,6 +471,7 @@ def _referenced_system(flat: Flat, comp: ComponentDef, chain: tuple[str, ...],
         return None
     for p in doc.problems:
         flat.problems.append((_line_of(p), p))
+    flat.warnings.extend(doc.warnings)
     for name, unit in doc.units.items():
         known = flat.doc.units.setdefault(name, unit)
         if known != unit:

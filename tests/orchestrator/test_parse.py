@@ -5,7 +5,7 @@ import pytest
 import sspwriter as w
 from fmpy import read_model_description
 
-from orchestrator.errors import SystemStructureError
+from orchestrator.errors import SspWarning, SystemStructureError
 from orchestrator.loader import load
 from orchestrator.ssd import LinearMap, ValueMap, read_ssd
 
@@ -78,6 +78,46 @@ def test_schema_errors_name_file_and_line(tmp_path):
     ]
 
 
+def test_an_element_out_of_order_is_named_with_the_order_the_schema_wants(tmp_path):
+    # As libcosim's test data and older OMSimulator files have it: Annotations first.
+    annotations = '<ssd:Annotations><ssc:Annotation type="org.example"/></ssd:Annotations>\n'
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu")]))
+    text = text.replace('<ssd:System name="root">\n',
+                        '<ssd:System name="root">\n' + annotations, 1)
+    with pytest.raises(SystemStructureError) as err:
+        read_ssd(write(tmp_path, text), "SystemStructure.ssd")
+    [problem] = err.value.problems
+    assert problem.endswith(
+        "This element is not expected. (in <ssd:System> the elements go in this order: "
+        "Connectors, ElementGeometry, ParameterBindings, Elements, Connections, "
+        "SignalDictionaries, SystemGeometry, GraphicalElements, Annotations; the one before "
+        "it may be out of place)")
+    assert problem.startswith(f"SystemStructure.ssd:{w.line_of(text, '<ssd:Elements>')}:")
+
+
+def test_empty_lists_other_tools_write_are_ignored_with_a_warning(tmp_path):
+    # libcosim and OMSimulator write an empty <ssd:Connections>; the SSP 1.0 schema wants
+    # one child at least. It means nothing: dropped, with a warning naming the line.
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu")]))
+    text = text.replace("</ssd:Elements>\n", "</ssd:Elements>\n<ssd:Connections>\n"
+                        "<!-- none yet -->\n</ssd:Connections>\n<ssd:Annotations/>\n", 1)
+    doc = read_ssd(write(tmp_path, text), "SystemStructure.ssd")
+    assert doc.warnings == [
+        f"SystemStructure.ssd:{w.line_of(text, '<ssd:Connections>')}: an empty "
+        f"<ssd:Connections> (the SSP 1.0 schema wants at least one element in it) is ignored",
+        f"SystemStructure.ssd:{w.line_of(text, '<ssd:Annotations/>')}: an empty "
+        f"<ssd:Annotations> (the SSP 1.0 schema wants at least one element in it) is ignored"]
+    assert [e.name for e in doc.system.elements] == ["g"] and doc.system.connections == []
+
+
+def test_the_warning_of_an_empty_list_reaches_the_config(make_package):
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu")]))
+    text = text.replace("</ssd:Elements>\n", "</ssd:Elements>\n<ssd:Connections/>\n", 1)
+    with pytest.warns(SspWarning, match=r"an empty <ssd:Connections> .* is ignored"):
+        config = load(make_package({"SystemStructure.ssd": text}, fmus=["Gain"]))
+    assert len(config.warnings) == 1 and "empty <ssd:Connections>" in config.warnings[0]
+
+
 def test_not_well_formed(tmp_path):
     text = w.ssd(w.system("root", [])).replace("</ssd:System>", "</ssd:Sys>")
     with pytest.raises(SystemStructureError, match=r"SystemStructure.ssd:\d+: not well-formed "
@@ -107,6 +147,15 @@ def test_the_types_ssp_2_0_adds_are_named_as_not_supported(tmp_path):
     text = w.ssd(w.system("root", [parameter]), version="2.0")  # inline: checked on its own
     doc = read_ssd(write(tmp_path, text), "a.ssd")
     assert doc.problems == [f"a.ssd:{w.line_of(text, 'Int32')}: <ssv:Int32>: Int32 {tail}"]
+    array = w.connector("y", "output").replace("<ssc:Real/>",
+                                               '<ssc:Real/><ssc:Dimension size="2"/>')
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu", array)]), version="2.0")
+    with pytest.raises(SystemStructureError) as err:
+        read_ssd(write(tmp_path, text), "a.ssd")
+    assert err.value.problems == [
+        f"a.ssd:{w.line_of(text, 'Dimension')}: <ssc:Dimension>: arrays (ssc:Dimension) are "
+        f"SSP 2.0 (for FMI 3.0), not supported: connectors and parameters are scalars in "
+        f"SSP 1.0"]
 
 
 @pytest.mark.parametrize("element,given", [
