@@ -108,6 +108,20 @@ class Package:
                                f"(SSD files found: {have})")
         return self.root / name
 
+    def missing_hint(self, uri: str, base: Path | None = None) -> str:
+        """For a ``source`` that names no file: a hint when the URI has backslashes and the
+        same path with slashes is a file of the package (a Windows path; a URI separates
+        with ``/`` only, RFC 3986), else an empty string."""
+        if "\\" not in uri:
+            return ""
+        fixed = uri.replace("\\", "/")
+        try:
+            found = self.resolve(fixed, base).is_file()
+        except (ValueError, OSError):
+            return ""
+        return (f" (a backslash separates nothing in a URI: {fixed!r} is a file of the "
+                f"package)") if found else ""
+
     def resolve(self, uri: str, base: Path | None = None) -> Path:
         """Resolve a ``source`` URI of the package to a path inside it.
 

@@ -121,7 +121,8 @@ def _load(flat: Flat, binding: ParameterBindingDef, problems: list[str],
         display = path.relative_to(flat.package.root).as_posix()
         if not path.is_file():
             problems.append(f"{loc}: {'parameter' if attr == 'source' else 'mapping'} file "
-                            f"{uri!r} not found in the package")
+                            f"{uri!r} not found in the package"
+                            f"{flat.package.missing_hint(uri)}")
             return None, None
         try:
             result = reader(path, display)

@@ -239,7 +239,8 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
         flat.problem(d.location, f"{who}: FMU file {d.source!r}: {exc.strerror}")
         return
     if not found:
-        flat.problem(d.location, f"{who}: FMU file {d.source!r} not found in the package")
+        flat.problem(d.location, f"{who}: FMU file {d.source!r} not found in the package"
+                                 f"{flat.package.missing_hint(d.source)}")
         return
     try:
         md = model_description(path)

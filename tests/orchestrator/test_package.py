@@ -75,6 +75,14 @@ def test_resolve_relative_and_file_uris(package, uri):
     assert package.resolve(uri) == package.root / "resources" / "my model.fmu"
 
 
+def test_a_missing_source_written_with_backslashes_gets_a_hint(package):
+    assert package.missing_hint("resources\\my model.fmu") == (
+        " (a backslash separates nothing in a URI: 'resources/my model.fmu' is a file of the "
+        "package)")
+    assert package.missing_hint("resources\\other.fmu") == ""
+    assert package.missing_hint("resources/other.fmu") == ""
+
+
 def test_resolve_absolute_file_uri_inside_the_package(package):
     target = package.root / "resources" / "my model.fmu"
     assert package.resolve(target.as_uri()) == target
