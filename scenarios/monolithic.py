@@ -492,7 +492,8 @@ def simulate(exp: Experiment | str, step_size: float = STEP_SIZE, stop_time: flo
     exp : Experiment or str
         The run, or its name (``admittance_fref0_pulse``).
     step_size : float
-        Step ``h``, s. Time is ``t_k = start_time + k h`` (integer counter).
+        Step ``h``, s. Time is ``t_k = start_time + k h`` (integer counter); each
+        block advances by ``t_k+1 - t_k``, the step size the orchestrator passes.
     stop_time : float
         End, s: the orchestrator's whole steps (``orchestrator.run.step_count``).
     ordering : {"jacobi", "immediate"}
@@ -548,8 +549,8 @@ def simulate(exp: Experiment | str, step_size: float = STEP_SIZE, stop_time: flo
         t = start_time + k * step_size
         t_next = start_time + (k + 1) * step_size
         held = {comp: wires.inputs(comp, published) for comp in order}
-        for comp in order:
-            blocks[comp].advance(t, step_size, held[comp])
+        for comp in order:  # by t_next - t, as the orchestrator steps its FMUs
+            blocks[comp].advance(t, t_next - t, held[comp])
         if ordering == "jacobi":
             published = {comp: blocks[comp].output(t_next, held[comp]) for comp in order}
         else:
