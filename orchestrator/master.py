@@ -822,14 +822,14 @@ class Master:
         step_size : float
             Communication step ``h`` in s (> 0).
         n_steps : int
-        end_time : float, optional
-            No step ends after it: the last step is cut short to end there (a stop time
-            between two points of the grid). None: ``t0 + n_steps*step_size``.
         observers : sequence of Observer
             Already started; they are not finished here.
         progress : callable (done, total), optional
             Called about 200 times during the run (at least every :data:`MAX_CHUNK`
             steps).
+        end_time : float, optional
+            No step ends after it: the last step is cut short to end there (a stop time
+            between two points of the grid). None: ``t0 + n_steps*step_size``.
 
         Returns
         -------

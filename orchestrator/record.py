@@ -345,19 +345,16 @@ class CsvObserver:
         block = 1 << 20
         try:
             with open(self.path, "rb+") as file:
-                newlines, end, tail, last_line = 0, 0, b"", b""
+                newlines, end, offset = 0, 0, 0
                 while chunk := file.read(block):
-                    count = chunk.count(b"\n")
-                    if count:
-                        newlines += count
-                        cut = chunk.rfind(b"\n") + 1
-                        # The last complete line: what follows the newline before it.
-                        line = (tail + chunk[:cut]).rstrip(b"\n")
-                        last_line, tail = line[line.rfind(b"\n") + 1:], chunk[cut:]
-                        end = file.tell() - len(chunk) + cut
-                    else:
-                        tail += chunk
+                    newlines += chunk.count(b"\n")
+                    cut = chunk.rfind(b"\n")
+                    if cut >= 0:
+                        end = offset + cut + 1  # just after the last newline so far
+                    offset += len(chunk)
                 file.truncate(end)
+                file.seek(max(0, end - block))  # the last row (a row is far shorter)
+                last_line = file.read(block).rstrip(b"\n").rsplit(b"\n", 1)[-1]
         except OSError as exc:
             return f"the file could not be read back ({exc.strerror or exc})"
         rows = newlines - 1  # after the header

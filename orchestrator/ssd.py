@@ -658,7 +658,6 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
 #: OMSimulator's files sometimes hold empty; an empty one means nothing, so it is dropped.
 _LISTS = {f"{{{SSD}}}{name}" for name in ("Connections", "Connectors", "Elements",
                                           "ParameterBindings", "Annotations")}
-_LISTS.add(f"{{{SSC}}}Annotations")
 
 
 def _drop_empty_lists(root: etree._Element, display: str) -> list[str]:
@@ -667,9 +666,8 @@ def _drop_empty_lists(root: etree._Element, display: str) -> list[str]:
     found = [e for e in root.iter(*_LISTS) if not any(isinstance(c.tag, str) for c in e)]
     dropped = []
     for elem in found:
-        name = etree.QName(elem)
-        prefix = "ssc" if name.namespace == SSC else "ssd"
-        dropped.append(f"{display}:{elem.sourceline}: an empty <{prefix}:{name.localname}> "
+        dropped.append(f"{display}:{elem.sourceline}: an empty "
+                       f"<ssd:{etree.QName(elem).localname}> "
                        f"(the SSP 1.0 schema wants at least one element in it) is ignored")
         elem.getparent().remove(elem)
     return dropped
