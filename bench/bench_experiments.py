@@ -59,6 +59,8 @@ import argparse
 import cProfile
 import io
 import json
+import os
+import platform
 import pstats
 import subprocess
 import sys
@@ -593,6 +595,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.per_fmu_json:
         print(json.dumps(per_fmu_data(ssp, PROFILED, stop)))
         return 0
+    # The interpreter is part of the figures: a build with profile-guided optimization
+    # (the distribution's) runs this Python about 1.2 times faster than a plain one.
+    print(f"Python {platform.python_version()} ({sys.base_prefix}), "
+          f"{platform.machine()}, {os.cpu_count()} cores", flush=True)
     if args.floor_only:
         print(floor_split(ssp, stop, args.repeats))
         return 0

@@ -70,12 +70,14 @@ STEP_SIZE = 1e-3
 STOP_TIME = 8.0
 
 #: Where each component runs with two processes (``--jobs 2``; 0 the master, 1 the worker):
-#: balanced by the microseconds each spends inside its FMI calls per 1 ms step
-#: (``orchestrator run ... --jobs 2 --timing``: controller 57, contact 27, irb6 18,
-#: irb2000 17, trajectory 10, disturbance 8, fref 7), the master's own work (about 8)
-#: counted on its side: about 76 us in the worker against 77 in the master.
+#: the controller with its sources (trajectory, disturbance, fref) in the worker, the plants
+#: and the contact with the master, which also does the orchestrator's own work. Chosen by
+#: wall time, not by ``--timing``'s balance of per-call figures: the whole default run in
+#: memory (``run(..., jobs=2, placement=...)``), best of 5, alternated with the others, took
+#: 0.78 s, against 0.84-0.85 s with fref or the disturbance in the master, 0.87 s with the
+#: trajectory there and 0.95-0.96 s with a plant in the worker.
 PLACEMENT_TWO_PROCESSES = {"trajectory": 1, "irb6": 0, "irb2000": 0, "contact": 0,
-                           "disturbance": 1, "controller": 1, "fref": 0}
+                           "disturbance": 1, "controller": 1, "fref": 1}
 #: The same for position control (no controller, no F_ref source): 64 us in the worker
 #: against 74 in the master.
 PLACEMENT_TWO_PROCESSES_POSITION = {"trajectory": 1, "irb6": 0, "irb2000": 0, "contact": 1,
