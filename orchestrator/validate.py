@@ -31,6 +31,8 @@ Chains that start at a system connector not fed by any FMU output (e.g. a top-le
 
 from __future__ import annotations
 
+import hashlib
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -57,7 +59,11 @@ from .ssd import (
 )
 from .units import Unit, UnitError, compose, conversion, unit_from_attributes
 
-_md_cache: dict[tuple[str, int, int], ModelDescription] = {}
+#: Model descriptions read so far, by the SHA-256 of their modelDescription.xml: a package
+#: is extracted into a new folder for every run, and the same FMUs' descriptions are then
+#: parsed again for nothing (about 3 ms each). At most :data:`_MD_CACHE_SIZE` are kept.
+_md_cache: dict[bytes, ModelDescription] = {}
+_MD_CACHE_SIZE = 64
 
 SOURCE_CAUSALITIES = ("output", "parameter", "calculatedParameter")
 _KIND_CAUSALITY = {"input": "input", "output": "output", "parameter": "parameter",
@@ -65,7 +71,7 @@ _KIND_CAUSALITY = {"input": "input", "output": "output", "parameter": "parameter
 
 
 def model_description(fmu: Path) -> ModelDescription:
-    """``fmpy.read_model_description`` cached per FMU path, size and modification time.
+    """``fmpy.read_model_description``, cached per content of the modelDescription.xml.
 
     Parameters
     ----------
@@ -75,6 +81,7 @@ def model_description(fmu: Path) -> ModelDescription:
     Returns
     -------
     fmpy.model_description.ModelDescription
+        Shared by every FMU with the same modelDescription.xml: not to be changed.
 
     Raises
     ------
@@ -82,23 +89,31 @@ def model_description(fmu: Path) -> ModelDescription:
         Whatever fmpy raises for an unreadable or invalid model description.
     """
     key = _md_key(fmu)
-    if key not in _md_cache:
-        _md_cache[key] = read_model_description(str(fmu))
-    return _md_cache[key]
+    md = _md_cache.get(key) if key is not None else None
+    if md is None:
+        md = read_model_description(str(fmu))
+        if key is not None:
+            if len(_md_cache) >= _MD_CACHE_SIZE:
+                del _md_cache[next(iter(_md_cache))]
+            _md_cache[key] = md
+    return md
 
 
 def validated_model_description(fmu: Path) -> ModelDescription | None:
     """The model description :func:`model_description` read and validated already for
-    this FMU file (same path, size and modification time), else None."""
+    an FMU with the same modelDescription.xml, else None."""
+    key = _md_key(fmu)
+    return None if key is None else _md_cache.get(key)
+
+
+def _md_key(fmu: Path) -> bytes | None:
+    """SHA-256 of the FMU's modelDescription.xml; None when it cannot be read as a zip
+    entry (fmpy then reads it and reports the problem in its own words)."""
     try:
-        return _md_cache.get(_md_key(fmu))
-    except OSError:
+        with zipfile.ZipFile(fmu) as archive:
+            return hashlib.sha256(archive.read("modelDescription.xml")).digest()
+    except Exception:  # noqa: BLE001 - any unreadable archive: fmpy's message tells why
         return None
-
-
-def _md_key(fmu: Path) -> tuple[str, int, int]:
-    st = fmu.stat()
-    return (str(fmu.resolve()), st.st_size, st.st_mtime_ns)
 
 
 # Endpoint keys: ("c", component full name, connector) or ("s", system path, connector).

@@ -408,3 +408,61 @@ def test_step_size_falls_back_to_the_smallest_fmu_default(patch_md, make_package
                       step_annotation=0.1)
     config = load(make_package({"SystemStructure.ssd": annotated, **files}))
     assert config.experiment.step_size == 0.1
+
+
+def test_model_descriptions_are_cached_by_content(test_fmus, tmp_path, monkeypatch):
+    """A package is extracted into a new folder for every run: the same FMU under another
+    path is not parsed again, a changed modelDescription.xml is, and a file that is no
+    zip archive gets fmpy's own error."""
+    import zipfile
+
+    from orchestrator import validate
+
+    calls = []
+    real = validate.read_model_description
+
+    def counting(path, *args, **kwargs):
+        calls.append(path)
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(validate, "read_model_description", counting)
+    monkeypatch.setattr(validate, "_md_cache", {})
+    first, second = tmp_path / "a" / "Gain.fmu", tmp_path / "b" / "Gain.fmu"
+    for path in (first, second):
+        path.parent.mkdir()
+        shutil.copy(test_fmus["Gain"], path)
+    md = validate.model_description(first)
+    assert validate.model_description(second) is md
+    assert validate.validated_model_description(second) is md
+    assert calls == [str(first)]
+
+    changed = tmp_path / "c" / "Gain.fmu"
+    changed.parent.mkdir()
+    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(changed, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'description="', b'description="changed: ', 1)
+            dst.writestr(item, data)
+    assert validate.validated_model_description(changed) is None
+    other = validate.model_description(changed)
+    assert other is not md and other.description.startswith("changed: ")
+    assert len(calls) == 2
+
+    junk = tmp_path / "junk.fmu"
+    junk.write_bytes(b"not a zip")
+    assert validate.validated_model_description(junk) is None
+    with pytest.raises(Exception, match="(?i)zip"):
+        validate.model_description(junk)
+
+
+def test_the_model_description_cache_is_bounded(test_fmus, tmp_path, monkeypatch):
+    """At most _MD_CACHE_SIZE descriptions are kept, the oldest dropped first."""
+    from orchestrator import validate
+
+    monkeypatch.setattr(validate, "_md_cache", {})
+    monkeypatch.setattr(validate, "_MD_CACHE_SIZE", 2)
+    for name in ("Gain", "Integrator", "Gain"):
+        validate.model_description(test_fmus[name])
+    assert len(validate._md_cache) == 2
+    assert validate.validated_model_description(test_fmus["Integrator"]) is not None
