@@ -64,6 +64,7 @@ from .units import Unit, UnitError, compose, conversion, unit_from_attributes
 #: parsed again for nothing (about 3 ms each). At most :data:`_MD_CACHE_SIZE` are kept.
 _md_cache: dict[bytes, ModelDescription] = {}
 _MD_CACHE_SIZE = 64
+_md_keys: dict[tuple[str, int, int], bytes] = {}
 
 SOURCE_CAUSALITIES = ("output", "parameter", "calculatedParameter")
 _KIND_CAUSALITY = {"input": "input", "output": "output", "parameter": "parameter",
@@ -107,13 +108,25 @@ def validated_model_description(fmu: Path) -> ModelDescription | None:
 
 
 def _md_key(fmu: Path) -> bytes | None:
-    """SHA-256 of the FMU's modelDescription.xml; None when it cannot be read as a zip
-    entry (fmpy then reads it and reports the problem in its own words)."""
+    """SHA-256 of the FMU's modelDescription.xml, remembered per path, size and
+    modification time (opening the archive costs about as much as parsing); None when it
+    cannot be read as a zip entry (fmpy then reads it and says why in its own words)."""
     try:
-        with zipfile.ZipFile(fmu) as archive:
-            return hashlib.sha256(archive.read("modelDescription.xml")).digest()
-    except Exception:  # noqa: BLE001 - any unreadable archive: fmpy's message tells why
+        st = fmu.stat()
+        where = (str(fmu.resolve()), st.st_size, st.st_mtime_ns)
+    except OSError:
         return None
+    key = _md_keys.get(where)
+    if key is None:
+        try:
+            with zipfile.ZipFile(fmu) as archive:
+                key = hashlib.sha256(archive.read("modelDescription.xml")).digest()
+        except Exception:  # noqa: BLE001 - any unreadable archive: fmpy's message tells why
+            return None
+        if len(_md_keys) >= _MD_CACHE_SIZE:
+            del _md_keys[next(iter(_md_keys))]
+        _md_keys[where] = key
+    return key
 
 
 # Endpoint keys: ("c", component full name, connector) or ("s", system path, connector).

@@ -427,6 +427,7 @@ def test_model_descriptions_are_cached_by_content(test_fmus, tmp_path, monkeypat
 
     monkeypatch.setattr(validate, "read_model_description", counting)
     monkeypatch.setattr(validate, "_md_cache", {})
+    monkeypatch.setattr(validate, "_md_keys", {})
     first, second = tmp_path / "a" / "Gain.fmu", tmp_path / "b" / "Gain.fmu"
     for path in (first, second):
         path.parent.mkdir()
@@ -461,6 +462,7 @@ def test_the_model_description_cache_is_bounded(test_fmus, tmp_path, monkeypatch
     from orchestrator import validate
 
     monkeypatch.setattr(validate, "_md_cache", {})
+    monkeypatch.setattr(validate, "_md_keys", {})
     monkeypatch.setattr(validate, "_MD_CACHE_SIZE", 2)
     for name in ("Gain", "Integrator", "Gain"):
         validate.model_description(test_fmus[name])
