@@ -60,15 +60,17 @@ def all_sets() -> dict[str, dict[str, object]]:
         # All schemes run the same undamped beam so that they stay comparable.
         "beam": _vector("D", [0.0, 0.0, 0.0]),
         # Thesis 5.5, converted from mm: Kc = [0.5 mm/N x3, 1e-5 rad/(N.mm) x3], Ti = [0.3 x3,
-        # 0.5 x3] s, tracking time = Ti.
+        # 0.5 x3] s, tracking time = Ti. Each gain set also holds the controller's one
+        # unconnected input: ``reset`` false, the law state integrates over the whole run
+        # (the reset logic of thesis 6.2 is not part of the experiments of 5.6).
         "direct_force_gains": {**_vector("Kc", forcectl.DIRECT_FORCE_KC),
                                **_vector("Ti", forcectl.DIRECT_FORCE_TI),
-                               **_vector("Tt", forcectl.DIRECT_FORCE_TI)},
+                               **_vector("Tt", forcectl.DIRECT_FORCE_TI), "reset": False},
         # Thesis 5.5: K = [0.7 N/mm x3, 1e5 N.mm/rad x3], D = [0.01 N.s/mm x3, 500 N.mm.s/rad x3].
         "impedance_gains": {**_vector("K", forcectl.IMPEDANCE_K),
-                            **_vector("D", forcectl.IMPEDANCE_D)},
+                            **_vector("D", forcectl.IMPEDANCE_D), "reset": False},
         # Thesis 5.5: D = [0.7 N.s/mm x3, 5e4 N.mm.s/rad x3].
-        "admittance_gains": _vector("D", forcectl.ADMITTANCE_D),
+        "admittance_gains": {**_vector("D", forcectl.ADMITTANCE_D), "reset": False},
         "fref_zero": _signals("constant", offset=[0.0] * N),
         "fref_const": _signals("constant", offset=FREF_CONST),
         "fref_varying": {**_signals("table"), **varying},
