@@ -35,9 +35,11 @@ EXIT_WORKAROUND = {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=65535"}
 
 
 def libpython() -> Path:
-    """The shared libpython of this interpreter (LIBDIR/LDLIBRARY, or its soname)."""
+    """The shared libpython of this interpreter: LIBDIR/INSTSONAME, as the READMEs give it
+    (the soname, which the runtime package has without the development files), else
+    LIBDIR/LDLIBRARY."""
     libdir = sysconfig.get_config_var("LIBDIR") or ""
-    for name in (sysconfig.get_config_var("LDLIBRARY"), sysconfig.get_config_var("INSTSONAME")):
+    for name in (sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LDLIBRARY")):
         if name and ".so" in name and (Path(libdir) / name).is_file():  # not a static .a
             return Path(libdir) / name
     pytest.fail(f"this Python ({sys.executable}) has no shared libpython in {libdir!r}: "
