@@ -253,6 +253,19 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
         return pv_value
     value = float(pv_value)
     to_unit = to_unit or variable_unit(var)
+    if unit and not to_unit and not suppress:
+        # Nothing to convert to: taken as it is only when that is no conversion at all
+        # (a unit with factor 1 and offset 0), else N.mm would silently pass for N.m.
+        u_from = flat.unit(unit, comp, pset.units)
+        if u_from is None:
+            raise ValueError(f"unit {unit!r} is not defined (neither in the parameter set, "
+                             f"the SSD <Units> nor the FMU's UnitDefinitions)")
+        if (u_from.factor, u_from.offset) != (1.0, 0.0):
+            raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} x "
+                             f"value + {u_from.offset:.12g}), but the variable declares no "
+                             "unit to convert it to: give the value in the FMU's own unit "
+                             "without a unit attribute, or declare the unit on the "
+                             "component's connector")
     if unit and to_unit and unit != to_unit and not suppress:
         u_from = flat.unit(unit, comp, pset.units)
         u_to = flat.unit(to_unit, comp, pset.units)

@@ -301,3 +301,21 @@ def test_an_override_of_a_connected_input_is_refused(tmp_path, test_fmus, c_fmu)
         info(ssp, parameters={"t.r_in": 2.0})
     assert info(ssp, parameters={"t.s_in": "free"})["components"]["t"]["parameters"][
         "s_in"] == "free"  # an input no connection feeds keeps the override
+
+
+def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, test_fmus,
+                                                                      c_fmu):
+    """src.a declares no unit: a value in ms (factor 0.001) has nothing to be converted
+    to and is refused, naming file, variable and unit; a unit with factor 1 and offset 0
+    (s) is no conversion and is taken as it is."""
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    scaled = ssv(tmp_path, "ms.ssv", w.parameter("src.a", "Real", 250.0, unit="ms"),
+                 unit_defs=MS)
+    with pytest.raises(SystemStructureError) as caught:
+        info(ssp, parameter_sets=[scaled])
+    text = str(caught.value)
+    assert "ms.ssv:" in text and "src.a: the value is in 'ms' (SI value = 0.001 x value + 0)" \
+        in text and "declares no unit" in text, text
+    plain = ssv(tmp_path, "s.ssv", w.parameter("src.a", "Real", 250.0, unit="s"),
+                unit_defs=w.units(("s", {"s": "1"})))
+    assert info(ssp, parameter_sets=[plain])["components"]["src"]["parameters"]["a"] == 250.0
