@@ -2,8 +2,9 @@
 
 All are computed from the recorded columns of the run (``time``, ``contact.F_contact[i]``
 the true wrench of the beam on the gripper in the contact frame, ``contact.dX[i]`` the
-gripper's displacement from the beam end, and ``fref.y[i]`` the force reference when the
-run has one), so they apply to a result of any tool that writes the same columns.
+beam end's displacement from the gripper (TCP) in the TCP frame, and ``fref.y[i]`` the
+force reference when the run has one), so they apply to a result of any tool that writes
+the same columns.
 
 Definitions
 -----------
@@ -65,7 +66,8 @@ def reference(result: np.ndarray) -> np.ndarray:
 
 
 def deviation(result: np.ndarray) -> np.ndarray:
-    """(n, 3) translational displacement of the gripper from the beam end, m."""
+    """(n, 3) translational displacement of the beam end from the gripper (TCP), TCP frame,
+    m: ``contact.dX[1..3]`` (``F_contact = K dX`` for the undamped beam)."""
     return np.column_stack([column(result, f"contact.dX[{i}]") for i in range(1, 4)])
 
 

@@ -58,7 +58,7 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     last = axes[-1]
     for k, name in enumerate(("dx", "dy", "dz")):
         last.plot(t, dev[:, k], color=_COLORS[k], lw=1.2, label=name)
-    last.set_ylabel("gripper - beam end [mm]")
+    last.set_ylabel("beam end - gripper, TCP frame [mm]")
     last.set_xlabel("time [s]")
     last.grid(True, alpha=0.3)
     if pulse is not None:

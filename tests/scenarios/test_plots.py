@@ -35,7 +35,7 @@ def test_the_response_panels_show_the_run_minus_its_twin_against_f_ref(monkeypat
     fig = _figure(monkeypatch, tmp_path, run, "x", ref_twin=twin)
     assert [ax.get_ylabel() for ax in fig.axes] == [
         "contact force [N]", "contact torque [N.m]", "response to F_ref [N]",
-        "response to F_ref [N.m]", "gripper - beam end [mm]"]
+        "response to F_ref [N.m]", "beam end - gripper, TCP frame [mm]"]
     drawn = {line.get_label(): line.get_ydata() for line in fig.axes[2].get_lines()}
     np.testing.assert_allclose(drawn["Fz"], response[:, 2], atol=1e-12)
     np.testing.assert_array_equal(drawn["Fz ref"], ref[:, 2])
