@@ -67,6 +67,7 @@ import sys
 import tempfile
 import textwrap
 import time
+import warnings
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -109,10 +110,13 @@ def timed(function, *args, **kwargs):
 
 
 def run_orchestrator(ssp: Path, name: str, stop: float):
+    from orchestrator.errors import SspWarning
     from orchestrator.run import run
 
-    return run(ssp, ssd=experiment(name).ssd, stop_time=stop, step_size=STEP_SIZE,
-               algorithm="jacobi")
+    with warnings.catch_warnings():  # stop 0, the set-up alone, is no mistake here
+        warnings.simplefilter("ignore", SspWarning)
+        return run(ssp, ssd=experiment(name).ssd, stop_time=stop, step_size=STEP_SIZE,
+                   algorithm="jacobi")
 
 
 class FmpySspError(RuntimeError):

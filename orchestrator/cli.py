@@ -341,14 +341,15 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _show_warning(command: str):
-    """``warnings.showwarning`` printing an :class:`SspWarning` as the CLI's other
-    messages (``orchestrator run: warning: ...``), others as Python does."""
+def show_warning(who: str):
+    """``warnings.showwarning`` printing an :class:`SspWarning` as a CLI's other
+    messages (``who`` ``warning: ...``, ``who`` as ``"orchestrator run: "``), others as
+    Python does."""
     default = warnings.showwarning
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, SspWarning):
-            print(f"orchestrator {command}: warning: {message}", file=sys.stderr)
+            print(f"{who}warning: {message}", file=sys.stderr)
         else:
             default(message, category, filename, lineno, file, line)
     return show
@@ -372,7 +373,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _SIGNALLED.clear()
     try:
         with warnings.catch_warnings():
-            warnings.showwarning = _show_warning(args.command)
+            warnings.showwarning = show_warning(f"orchestrator {args.command}: ")
             return handlers[args.command](args)
     except Interrupted as exc:
         print(f"orchestrator {args.command}: interrupted: {exc}", file=sys.stderr)

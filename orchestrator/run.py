@@ -113,6 +113,19 @@ def step_count(t0: float, stop: float, h: float) -> int:
     return n_steps
 
 
+def thin_run(t0: float, stop: float, h: float) -> str | None:
+    """Why a run of these times is likely not what was meant, else None: no step at all
+    (stop = start: only the initial row), or a step size longer than the run (one step,
+    cut short to end on the stop time, or none for an FMU that cannot shorten it)."""
+    if stop == t0:
+        return (f"the stop time is the start time ({t0:g} s): no step, the results are the "
+                "initial row only")
+    if h > stop - t0:
+        return (f"the step size {h:g} s is longer than the run from {t0:g} to {stop:g} s: "
+                "at most one step")
+    return None
+
+
 def last_steps(t0: float, stop: float, h: float, n_steps: int,
                models: Mapping[str, ModelInfo]) -> tuple[int, float, str | None]:
     """The steps a run takes and where it ends, by the experiment rule of the module
@@ -344,6 +357,9 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         n_steps, _, short = last_steps(t0, stop, h, n_steps, models)
         if short is not None:
             warnings.warn(f"{config.source or config.name}: {short}", SspWarning, stacklevel=2)
+        thin = thin_run(t0, stop, h)
+        if thin is not None:
+            warnings.warn(f"{config.source or config.name}: {thin}", SspWarning, stacklevel=2)
         described = Master(config, _Described(models), algorithm=algorithm, loop=loop,
                            record=record)
         if in_memory:

@@ -16,9 +16,10 @@ import argparse
 import signal
 import sys
 import time
+import warnings
 from pathlib import Path
 
-from orchestrator.cli import add_override_arguments, stop_on_signals
+from orchestrator.cli import add_override_arguments, show_warning, stop_on_signals
 from orchestrator.cli import overrides as override_kwargs
 from orchestrator.errors import Interrupted, SspError
 from robotics.errors import RoboticsError
@@ -50,9 +51,12 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     finally:
         print_fmu_warnings(log, exp.name)
     wall = time.perf_counter() - t0
+    sim = float(result["time"][-1] - result["time"][0])
+    if len(result) < 2:  # the stop time is the start time: nothing to plot
+        print(f"{exp.name:28s} {wall:6.1f} s wall, no step -> {csv_path} (no plot)")
+        return result
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
     plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse, ref_twin)
-    sim = float(result["time"][-1] - result["time"][0])
     print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
           f"{out / (exp.name + '.png')}")
     return result
@@ -62,7 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m scenarios", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("command", choices=("pack", "demo", "all", "run"))
-    ap.add_argument("names", nargs="*", help="experiments for `run` (e.g. admittance_fref0)")
+    ap.add_argument("names", nargs="*",
+                    help="experiments for `run`: " + ", ".join(
+                        e.name for e in ex.all_experiments()))
     ap.add_argument("--ssp", type=Path, default=Path("build/ssp/cooperative.ssp"),
                     help="SSP package (default: build/ssp/cooperative.ssp)")
     ap.add_argument("--fmus", type=Path, default=Path("build/fmus"),
@@ -99,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.trajectory is not None:
             overrides["parameters"] = {**trajectory_parameters(args.trajectory),
                                        **overrides["parameters"]}
-        with stop_on_signals():
+        with stop_on_signals(), warnings.catch_warnings():
+            warnings.showwarning = show_warning("")  # as the errors: "warning: ..."
             return _command(args, overrides)
     except Interrupted as exc:
         print(f"interrupted: {exc}", file=sys.stderr)
@@ -157,6 +164,10 @@ def _command(args, overrides: dict) -> int:
               f"`make build` first, or give --ssp", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.names and args.command != "run":
+        print(f"error: `{args.command}` takes no experiment names (got "
+              f"{' '.join(args.names)}); `run NAME ...` runs chosen ones", file=sys.stderr)
+        return 2
     if args.command == "demo":
         exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
         run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides, args.jobs,
@@ -183,6 +194,13 @@ def _command(args, overrides: dict) -> int:
     # The F_ref = 0 twins first (the plots of the runs with a reference need them); the
     # figure order otherwise.
     needed = {t.name for t in (twins(e)[1] for e in chosen) if t is not None}
+    names = {e.name for e in chosen}
+    for twin in sorted(needed - names):
+        with_it = sorted(e.name for e in chosen if twins(e)[1] is not None
+                         and twins(e)[1].name == twin)
+        print(f"note: the plot of {', '.join(with_it)} has no panels of the response to "
+              f"F_ref: that needs the same run with F_ref = 0, {twin}; add it to the "
+              "command", file=sys.stderr)
     results: dict[str, object] = {}
     for e in sorted(chosen, key=lambda e: e.name not in needed):
         twin = twins(e)[1]

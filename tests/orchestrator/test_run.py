@@ -258,6 +258,21 @@ def test_a_stop_time_between_two_steps_is_a_warning_for_a_fixed_step_fmu(tmp_pat
     assert result["time"][-1] == pytest.approx(0.6)
 
 
+@pytest.mark.parametrize("stop, h, rows, message", [
+    (0.0, 0.1, 1, r"the stop time is the start time \(0 s\): no step, the results are the "
+                  r"initial row only"),
+    (0.25, 1.0, 2, r"the step size 1 s is longer than the run from 0 to 0\.25 s: at most "
+                   r"one step"),
+])
+def test_a_run_of_no_step_or_of_one_long_step_is_a_warning(tmp_path, test_fmus, stop, h,
+                                                          rows, message):
+    ssp = integrator_chain(tmp_path, test_fmus)  # src.y = 1, i1.x = t
+    with pytest.warns(SspWarning, match=message):
+        result = run(ssp, step_size=h, stop_time=stop)
+    assert len(result) == rows and result["time"][-1] == stop
+    np.testing.assert_allclose(result["i1.x"][-1], stop, rtol=1e-15)
+
+
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
     comps = [("a", "Gain", [IN, OUT], []), ("b", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [("a.y", "b.u"), ("b.y", "a.u")])

@@ -63,3 +63,33 @@ def test_an_error_names_the_experiment_and_exits_one(ssp_package, tmp_path, caps
     assert err.startswith("error: experiment position_fref0: component 'trajectory': "
                           "fmi2ExitInitializationMode"), err
     assert "no_such.csv' does not exist" in err
+
+
+def test_a_run_without_its_f_ref_twin_says_how_to_get_the_response_panels(ssp_package,
+                                                                          tmp_path, capsys):
+    assert main(["run", "direct_force_fref_const", "--ssp", str(ssp_package), "--out",
+                 str(tmp_path), "--stop-time", "0.01"]) == 0
+    err = capsys.readouterr().err
+    assert ("note: the plot of direct_force_fref_const has no panels of the response to "
+            "F_ref: that needs the same run with F_ref = 0, direct_force_fref0; add it to "
+            "the command") in err
+
+
+def test_a_run_of_no_step_writes_its_row_and_no_plot(ssp_package, tmp_path, capsys):
+    assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(tmp_path),
+                 "--stop-time", "0"]) == 0
+    out, err = capsys.readouterr()
+    assert "no step" in out and "(no plot)" in out
+    assert "warning: " in err and "no step, the results are the initial row only" in err
+    assert "SspWarning" not in err  # printed as the CLI's messages, not by Python
+    assert (tmp_path / "position_fref0.csv").is_file()
+    assert not (tmp_path / "position_fref0.png").exists()
+
+
+@pytest.mark.parametrize("command", ["demo", "all"])
+def test_names_given_to_a_command_that_takes_none_are_an_error(ssp_package, tmp_path,
+                                                               capsys, command):
+    assert main([command, "admittance_fref0", "--ssp", str(ssp_package), "--out",
+                 str(tmp_path)]) == 2
+    assert f"`{command}` takes no experiment names (got admittance_fref0)" in \
+        capsys.readouterr().err
