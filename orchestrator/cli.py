@@ -16,7 +16,7 @@ import time
 import warnings
 from collections.abc import Sequence
 
-from orchestrator.errors import Interrupted, SspError, SspWarning
+from orchestrator.errors import Interrupted, PlacementError, SspError, SspWarning
 
 EXPERIMENT_RULE = """\
 experiment rule: start time = --start-time, else the SSD DefaultExperiment startTime,
@@ -204,14 +204,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _subparser(name: str) -> argparse.ArgumentParser:
+    """The parser of command ``name``: its ``error`` prints that command's usage."""
+    commands = next(a for a in build_parser()._actions
+                    if isinstance(a, argparse._SubParsersAction))
+    return commands.choices[name]
+
+
 def _run(args: argparse.Namespace) -> int:
     from orchestrator.run import run
 
     if args.jobs > 1 and args.algorithm != "jacobi":
-        build_parser().error(f"--jobs {args.jobs} needs --algorithm jacobi (Gauss-Seidel "
-                             "steps one component after the other)")
+        _subparser("run").error(f"--jobs {args.jobs} needs --algorithm jacobi (Gauss-Seidel "
+                                "steps one component after the other)")
     if args.place and args.jobs == 1:
-        build_parser().error("--place needs --jobs N with N > 1")
+        _subparser("run").error("--place needs --jobs N with N > 1")
 
     bar = None
     progress = None
@@ -321,13 +328,15 @@ def _validate(args: argparse.Namespace) -> int:
         for ref in master.unconnected_inputs():
             bound = config.components[ref.component].parameters
             if ref.variable in bound:  # a start value chosen on purpose
-                print(f"note: input {ref} is not connected: it keeps the value "
-                      f"{bound[ref.variable]!r} the bindings give it", file=sys.stderr)
+                print(f"orchestrator validate: note: input {ref} is not connected: it keeps "
+                      f"the value {bound[ref.variable]!r} the bindings give it",
+                      file=sys.stderr)
             else:
                 start = models[ref.component].variables[ref.variable].start
-                print(f"warning: input {ref} is not connected: it keeps its start value "
-                      f"{start!r}", file=sys.stderr)
-        print(f"{args.file}: valid ({len(config.components)} components, "
+                print(f"orchestrator validate: warning: input {ref} is not connected: it "
+                      f"keeps its start value {start!r}", file=sys.stderr)
+        which = f" ({args.ssd})" if args.ssd else ""
+        print(f"{args.file}{which}: valid ({len(config.components)} components, "
               f"{len(config.connections)} connections)")
     finally:
         config.close()
@@ -378,6 +387,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as exc:
         print(f"orchestrator {args.command}: interrupted: {exc}", file=sys.stderr)
         return 128 + int(getattr(signal, exc.reason, signal.SIGINT))
+    except PlacementError as exc:  # a --place naming no component or process: bad usage
+        print(f"orchestrator {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except SspError as exc:
         if _SIGNALLED:  # stopping: a second Ctrl-C ended a Python FMU's call (fmi2Fatal)
             print(f"orchestrator {args.command}: interrupted in an FMU call: {exc}",

@@ -73,3 +73,7 @@ class Interrupted(SimulationError):
     def __init__(self, message: str, reason: str = ""):
         super().__init__(message)
         self.reason = reason
+
+
+class PlacementError(SspError, ValueError):
+    """A placement names an unknown component or a process outside ``0..jobs-1``."""

@@ -73,12 +73,15 @@ class Package:
     default_ssd : str
         The SSD run when none is named: ``SystemStructure.ssd``, or the ``.ssd`` file the
         package was opened by.
+    opened_by_ssd : bool
+        Opened by one ``.ssd`` file: that is the SSD, and naming another is an error.
     """
 
     root: Path
     source: str
     ssd_files: list[str]
     default_ssd: str = DEFAULT_SSD
+    opened_by_ssd: bool = False
     _tmp: tempfile.TemporaryDirectory | None = field(default=None, repr=False)
 
     def close(self) -> None:
@@ -102,6 +105,11 @@ class Package:
             If the package has no such SSD; the message lists the ones it has.
         """
         name = self.default_ssd if ssd is None else ssd
+        if self.opened_by_ssd and name != self.default_ssd:
+            raise PackageError(f"{self.source}: an SSD file is itself the SSD of the run, "
+                               f"so the SSD {name!r} asked for besides cannot be run from "
+                               "it (open the package folder or .ssp to choose among its "
+                               "SSD files)")
         if name not in self.ssd_files:
             have = ", ".join(self.ssd_files) if self.ssd_files else "none"
             raise PackageError(f"{self.source}: no SSD file {name!r} at the package root "
@@ -198,7 +206,7 @@ def open_package(path: str | os.PathLike, workdir: str | os.PathLike | None = No
     if src.is_file() and src.suffix.lower() == ".ssd":
         root = src.parent.resolve()
         return Package(root=root, source=str(path), ssd_files=_ssd_files(root),
-                       default_ssd=src.name)
+                       default_ssd=src.name, opened_by_ssd=True)
     if not src.exists():
         raise PackageError(f"{path}: no such SSP file or folder")
     if not src.is_file():  # a FIFO or a device would block or never end

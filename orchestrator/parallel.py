@@ -85,7 +85,7 @@ from orchestrator.build import (
     fmu_identity,
     mirror_log,
 )
-from orchestrator.errors import SimulationError, SspError
+from orchestrator.errors import PlacementError, SimulationError, SspError
 from orchestrator.process import how_ended, ignore_master_signals, spawn_deaf
 from orchestrator.transfer import gather_call
 
@@ -189,10 +189,6 @@ def format_timing(timing: Mapping, jobs: int) -> str:
     lines.append(f"balanced for --jobs {target}: " + " ".join(
         f"--place {name}={k}" for name, k in suggestion.items()))
     return "\n".join(lines)
-
-
-class PlacementError(SspError, ValueError):
-    """A placement names an unknown component or a process outside ``0..jobs-1``."""
 
 
 class WorkerError(Exception):

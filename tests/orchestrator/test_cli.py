@@ -131,6 +131,9 @@ def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
     captured = capsys.readouterr()
     assert "warning: input g.u is not connected: it keeps its start value 0.0" in captured.err
     assert "valid (1 components, 0 connections)" in captured.out
+    assert captured.err.startswith("orchestrator validate: warning: input g.u")
+    assert main(["validate", str(ssp), "--ssd", "SystemStructure.ssd"]) == 0
+    assert f"{ssp} (SystemStructure.ssd): valid (1 components" in capsys.readouterr().out
     # A value given on purpose is no warning, and it is the value said.
     assert main(["validate", str(ssp), "--set", "g.u=2.5"]) == 0
     captured = capsys.readouterr()

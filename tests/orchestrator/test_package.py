@@ -40,6 +40,12 @@ def test_folder_and_ssd_file_are_used_in_place(tmp_path):
         assert package.ssd_files == ["SystemStructure.ssd", "b.ssd"]
     with open_package(folder / "b.ssd") as package:
         assert package.root == folder.resolve()
+        # The file given is the SSD: it runs by default or named, another is refused.
+        assert package.ssd_path() == package.ssd_path("b.ssd") == folder.resolve() / "b.ssd"
+        with pytest.raises(PackageError, match=r"b\.ssd: an SSD file is itself the SSD of "
+                                               r"the run, so the SSD 'SystemStructure\.ssd' "
+                                               r"asked for besides cannot be run from it"):
+            package.ssd_path("SystemStructure.ssd")
     assert (folder / "b.ssd").is_file()
 
 

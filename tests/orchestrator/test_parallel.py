@@ -458,7 +458,8 @@ def test_command_line_jobs_and_place(tmp_path, test_fmus, workers, capsys):
     assert "(jacobi, 2 processes, " in capsys.readouterr().out
     assert one.read_bytes() == two.read_bytes()
     assert_all_ended(workers)
-    assert main(["run", str(ssp), "--step-size", "0.1", "--jobs", "2", "--place", "g9=1"]) == 1
+    # A --place the package's components refuse is bad usage too (exit 2).
+    assert main(["run", str(ssp), "--step-size", "0.1", "--jobs", "2", "--place", "g9=1"]) == 2
     assert "error: --place g9=1: no component 'g9' (components: src, g1, i1, i2, g2)" in \
         capsys.readouterr().err
     for argv, message in ((["--jobs", "2", "--algorithm", "gauss-seidel"],
@@ -471,7 +472,9 @@ def test_command_line_jobs_and_place(tmp_path, test_fmus, workers, capsys):
         with pytest.raises(SystemExit) as exit_:
             main(["run", str(ssp), *argv])
         assert exit_.value.code == 2
-        assert message in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert message in err
+        assert "orchestrator run: error:" in err  # the usage of `run`, not the top level's
 
 
 def _children(pid: int) -> list[int]:
