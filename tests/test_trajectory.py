@@ -128,6 +128,25 @@ def test_bundled_default_table_is_current(default):
     np.testing.assert_allclose(t, default.time, atol=1e-9)
     np.testing.assert_allclose(q6, default.q6, atol=1e-7)
     np.testing.assert_allclose(q_nom, default.q_nom, atol=1e-7)
+    np.testing.assert_allclose(qd_nom, default.qd_nom, atol=1e-7)
+
+
+def test_bundled_velocity_references_are_derjoints_filter_of_the_joints():
+    """qd_nom is q_nom through s / (0.01 s + 1) (thesis derjoints), computed here by
+    scipy's lsim (first-order hold) from the state that starts on the first difference."""
+    from scipy import signal
+
+    t, _, q_nom, qd_nom = load_table(DEFAULT_TABLE)
+    tau = 0.01
+    system = signal.StateSpace([[-1.0 / tau]], [[1.0 / tau]], [[-1.0 / tau]], [[1.0 / tau]])
+    h = t[1] - t[0]
+    assert np.max(np.abs(qd_nom)) > 1.0  # rad/s: the references do move
+    for j in range(q_nom.shape[1]):
+        x0 = q_nom[0, j] - tau * (q_nom[1, j] - q_nom[0, j]) / h
+        _, y, _ = signal.lsim(system, q_nom[:, j], t - t[0], X0=[x0])
+        # 1e-5 rad/s of 1.45 at most: the table is made on a finer grid than its samples,
+        # so the filter of its own samples differs slightly at the path's corners.
+        np.testing.assert_allclose(qd_nom[:, j], y, rtol=0, atol=1e-5)
 
 
 def _table(tmp_path, body: str):

@@ -113,6 +113,21 @@ def test_saturation_at_the_jr3_range_warns(py_slave):
     assert any("F_sensor[1] (Fx)" in m and "exceeds the range +-400" in m for m in s.messages())
 
 
+def test_torques_saturate_at_the_jr3_torque_range(py_slave):
+    """A turn of 0.05 rad about the TCP z axis: -50 N.m on Mz (1e6 N.mm/rad), past the
+    JR3's 40 N.m; the reading stops at -40 N.m, the channels within range are untouched."""
+    s = _quiet(py_slave)
+    _set_tcp(s, _tcp_pose(s) @ transform(rot_z(0.05), [0.0, 0.0, 0.0]))
+    F = s.vector("F_sensor", 6)
+    assert F[5] == -40.0
+    assert s.get("F_contact[6]")[0] == pytest.approx(-50.0, abs=1e-9)  # true wrench unclipped
+    raw = s.slave.raw_reading  # contact + gravity + offsets, before the range
+    assert raw[5] < -40.0 and list(F[:5]) == raw[:5]
+    assert np.all(np.abs(F[:3]) < 400.0) and np.all(np.abs(F[3:5]) < 40.0)
+    s.slave.do_step(0.0, 0.01)
+    assert any("F_sensor[6] (Mz)" in m and "exceeds the range +-40" in m for m in s.messages())
+
+
 def test_noise_is_seeded_and_has_the_requested_std(py_slave):
     def series(seed):
         s = py_slave(BeamContact, {"seed": seed})

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
@@ -94,6 +95,31 @@ def test_x_mod_follows_the_analytic_law(model):
                                rtol=1e-9, atol=1e-15)
     q_ref = py_vector(s, vr, "q_ref")
     assert np.all(np.isfinite(q_ref)) and np.any(q_ref != Q)
+
+
+@pytest.mark.parametrize("model, rate_gain", [("DirectForce", 1.0), ("Impedance", 0.0),
+                                              ("Admittance", 1.0)])
+def test_qd_ref_feeds_forward_the_rate_of_q_ref(fmu_path, model, rate_gain):
+    """``qd_ref - qd_nom`` is the rate of ``q_ref`` (rate_gain 1, the default of direct
+    force and admittance), against a central difference of ``q_ref`` over the steps; the
+    impedance (rate_gain 0) feeds nothing forward. With a constant force error X_mod is
+    linear in time for both, so the difference is exact but for the IK's curvature."""
+    md = read_model_description(str(fmu_path(model)))
+    assert {v.name: v.start for v in md.modelVariables}["rate_gain"] == repr(rate_gain)
+    s, vr = py_controller(model, start_values())
+    assert s.rate_gain == rate_gain
+    q_refs, qd_refs = [], []
+    for k in range(40):
+        assert s.do_step(k * H, H)
+        q_refs.append(py_vector(s, vr, "q_ref"))
+        qd_refs.append(py_vector(s, vr, "qd_ref") - py_vector(s, vr, "qd_nom"))
+    q_refs, qd_refs = np.array(q_refs), np.array(qd_refs)
+    if rate_gain == 0.0:
+        assert np.all(qd_refs == 0.0) and np.any(q_refs[-1] != q_refs[0])
+        return
+    central = (q_refs[2:] - q_refs[:-2]) / (2 * H)
+    assert np.max(np.abs(central)) > 1e-4  # the references do move
+    np.testing.assert_allclose(qd_refs[1:-1], central, rtol=1e-5, atol=1e-9)
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -319,3 +319,37 @@ def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, t
     plain = ssv(tmp_path, "s.ssv", w.parameter("src.a", "Real", 250.0, unit="s"),
                 unit_defs=w.units(("s", {"s": "1"})))
     assert info(ssp, parameter_sets=[plain])["components"]["src"]["parameters"]["a"] == 250.0
+
+
+CELSIUS = w.units(("K", {"K": "1"}), ("degC", {"K": "1", "offset": "273.15"}),
+                  ("degF", {"K": "1", "factor": "0.5555555555555556",
+                            "offset": "255.3722222222222"}))
+
+
+def test_an_offset_unit_routed_through_a_system_connector_converts_once(tmp_path, c_fmu):
+    """c.u in K reached by the top-level connector tx in degC: 20 degC bound at tx is
+    293.15 K in the FMU (the offset added once); 68 degF is 293.15 K as well."""
+    def in_kelvin(md: str) -> str:
+        md = md.replace('<Real start="0" unit="m"/>', '<Real start="0" unit="K"/>', 1)
+        return md.replace('<Unit name="m"><BaseUnit m="1"/></Unit>',
+                          '<Unit name="m"><BaseUnit m="1"/></Unit>'
+                          '<Unit name="K"><BaseUnit K="1"/></Unit>', 1)
+
+    c = w.component("c", "resources/C.fmu", w.connector("u", "input", "Real", "K"),
+                    w.connector("count", "output", "Integer"))
+    binding = w.bindings(w.binding(values=w.parameter_set(
+        w.parameter("tx", "Real", 20.0, unit="degC"), unit_defs=CELSIUS)))
+    top = w.system("top", [c], [w.connection("tx", "c.u")],
+                   system_connectors=[w.connector("tx", "input", "Real", "degC")],
+                   params=binding)
+    ssp = w.write_ssp(tmp_path / "celsius.ssp", {
+        "SystemStructure.ssd": w.ssd(top, stop=0.2, step_annotation=0.1, unit_defs=CELSIUS),
+        "resources/C.fmu": _patched(c_fmu, in_kelvin)})
+    assert info(ssp)["components"]["c"]["parameters"]["u"] == pytest.approx(293.15, rel=1e-15)
+    fahrenheit = ssv(tmp_path, "f.ssv", w.parameter("tx", "Real", 68.0, unit="degF"),
+                     unit_defs=CELSIUS)
+    got = info(ssp, parameter_sets=[fahrenheit])["components"]["c"]["parameters"]["u"]
+    assert got == pytest.approx(293.15, rel=1e-12)
+    # A --set value is in the connector's degC.
+    got = info(ssp, parameters={"tx": "-273.15"})["components"]["c"]["parameters"]["u"]
+    assert got == pytest.approx(0.0, abs=1e-12)
