@@ -216,13 +216,15 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     -------
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
-        {name: {"fmu", "parameters", "defaults", "units", "order", "overridden"}},
+        {name: {"fmu", "parameters", "defaults", "units", "order", "overridden",
+        "bound"}},
         "connections": [str, ...]}``;
         FMU paths relative to the package; ``parameters``: the values the bindings and
         overrides give, ``defaults``: the start values of the FMU's other parameters,
         ``units``: the FMU unit of each of these that has one (not "1"), ``order``:
         their names in the FMU's order, ``overridden``: for each value the overrides
-        changed, the one the package alone gives.
+        changed, the one the package alone gives (its binding, else the FMU's start
+        value), ``bound``: the names the package's own bindings give a value.
 
     Raises
     ------
@@ -255,7 +257,8 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "order": [v.name for v in listed],
                 "overridden": {} if alone is None else {
                     k: given.get(k, starts[k]) for k, v in c.parameters.items()
-                    if k in starts and not _same(v, given.get(k, starts[k]))}}
+                    if k in starts and not _same(v, given.get(k, starts[k]))},
+                "bound": sorted(given)}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -294,11 +297,13 @@ def format_info(description: dict) -> str:
     for name, c in description["components"].items():
         lines.append(f"  {name}: {c['fmu']}")
         units, bound, defaults = c.get("units", {}), c["parameters"], c.get("defaults", {})
-        overridden = c.get("overridden", {})
+        overridden, packaged = c.get("overridden", {}), set(c.get("bound", ()))
         for var in c.get("order", [*bound, *defaults]):
             value = bound[var] if var in bound else defaults[var]
             note = ("  (FMU start value)" if var not in bound else
                     f"  (override; the package gives {overridden[var]!r})"
+                    if var in overridden and var in packaged else
+                    f"  (override; the FMU start value is {overridden[var]!r})"
                     if var in overridden else "")
             lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else "")
                          + note)

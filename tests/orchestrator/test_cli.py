@@ -181,7 +181,7 @@ def test_info_marks_the_values_overrides_change(tmp_path, test_fmus, capsys):
                  "--set", "i1.x0=0.0"]) == 0
     out = capsys.readouterr().out
     assert "    b = 2.5  (override; the package gives 1.0)\n" in out
-    assert "    a = 0.25  (override; the package gives 0.0)\n" in out  # the FMU's start
+    assert "    a = 0.25  (override; the FMU start value is 0.0)\n" in out  # not bound
     assert "    x0 = 0.0\n" in out  # what the package gives anyway: no mark
 
 

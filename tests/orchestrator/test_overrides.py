@@ -81,7 +81,7 @@ def test_override_values_are_converted_to_the_fmu_unit(tmp_path, test_fmus, c_fm
     values = description["components"]["c"]["parameters"]
     assert values["fail_time"] == pytest.approx(0.25, rel=1e-15)  # ms -> the FMU's s
     lines = format_info(description).splitlines()
-    assert "    fail_time = 0.25 s  (override; the package gives 1e+300)" in lines  # FMU unit
+    assert "    fail_time = 0.25 s  (override; the FMU start value is 1e+300)" in lines
     assert "    u_max = 1e+300 m  (FMU start value)" in lines
 
 
