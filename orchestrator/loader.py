@@ -258,7 +258,7 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "overridden": {} if alone is None else {
                     k: given.get(k, starts[k]) for k, v in c.parameters.items()
                     if k in starts and not _same(v, given.get(k, starts[k]))},
-                "bound": sorted(given)}
+                "bound": sorted(c.parameters if alone is None else given)}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"

@@ -190,8 +190,18 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
                 selected.append((component, variable.name))
     unused = [p for p, _ in regexes if p not in used]
     if unused:
-        raise SystemStructureError([f"record pattern {p!r} matches no variable" for p in unused])
+        raise SystemStructureError([f"record pattern {p!r} matches no variable"
+                                    f"{_vector_hint(p, models)}" for p in unused])
     return selected
+
+
+def _vector_hint(pattern: str, models: Mapping[str, ModelInfo]) -> str:
+    """`` (it is a vector: 'c.q[*]'?)`` when ``pattern`` plus ``[*]`` would match."""
+    vector = _glob_regex(pattern + "[*]")
+    if any(vector.match(f"{c}.{v.name}") for c, m in models.items()
+           for v in m.variables.values() if v.type in TYPES):
+        return f" (a vector: {pattern + '[*]'!r}?)"
+    return ""
 
 
 def _chain(calls: list[Callable], names: list[str] | None = None) -> Callable | None:

@@ -39,6 +39,7 @@ are checked exactly like the package's bindings.
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 
@@ -163,13 +164,19 @@ def _mapped(t: ValueMap, var: ModelVariable, value: Value, before: bool) -> Valu
 
 
 def _did_you_mean(flat: Flat, name: str) -> str:
-    """A hint for an override's ``name`` that matches nothing at the top level but is a
-    variable of some components (a component-relative name, as in a component's .ssv)."""
+    """A hint for an override's ``name`` that matches nothing at the top level: it is a
+    variable of some components (a component-relative name, as in a component's .ssv),
+    or its component part is close to a component's name (a typo)."""
     owners = [c.name for c in flat.components.values() if name in c.variables]
-    if not owners:
-        return ""
-    shown = " or ".join(f"{o}.{name}" for o in owners[:3])
-    return f" (names are relative to the top-level system: {shown}?)"
+    if owners:
+        shown = " or ".join(f"{o}.{name}" for o in owners[:3])
+        return f" (names are relative to the top-level system: {shown}?)"
+    head, dot, rest = name.partition(".")
+    if dot:
+        close = difflib.get_close_matches(head, list(flat.components), n=1)
+        if close:
+            return f" (did you mean {close[0]}.{rest}?)"
+    return f" (components: {', '.join(flat.components)})"
 
 
 class _NoMatch(str):

@@ -245,6 +245,10 @@ def test_record_patterns_brackets_are_literal():
     assert len(select_variables(models, None)) == 4
     with pytest.raises(SystemStructureError, match=r"record pattern 'x\.\*' matches no variable"):
         select_variables(models, ["x.*"])
+    # A vector's base name: the pattern of its elements is suggested.
+    with pytest.raises(SystemStructureError, match=r"record pattern 'r\.q' matches no "
+                                                   r"variable \(a vector: 'r\.q\[\*\]'\?\)"):
+        select_variables(models, ["r.q"])
 
 
 def test_experiment_rule_and_errors():

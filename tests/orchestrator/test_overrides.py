@@ -144,6 +144,14 @@ def test_the_likely_slips_get_a_hint(tmp_path, test_fmus, c_fmu):
             "system 'top' (names are relative to the top-level system: t.gain?)") in text
     assert ("t.gain: '2 mm' is not a number (Real variable); a value given here is in the "
             "variable's unit, one with its own unit goes in an .ssv file") in text
+    # A misspelt component: the closest one; a name like none: the list of components.
+    with pytest.raises(SystemStructureError) as caught:
+        run(ssp, parameters={"scr.a": 2.0, "zzz.a": 1.0})
+    text = str(caught.value)
+    assert "'scr.a': no element or system connector of that name in system 'top' (did you " \
+        "mean src.a?)" in text
+    assert "'zzz.a': no element or system connector of that name in system 'top' " \
+        "(components: src, sub.g, t, c)" in text
 
 
 @pytest.mark.parametrize("value,problem", [

@@ -363,9 +363,9 @@ def test_several_ssds_and_info(make_package):
     # orch_integrator.py); the test FMUs declare no units.
     assert description["components"] == {
         "g": {"fmu": "resources/Gain.fmu", "parameters": {}, "defaults": {"k": 1.0},
-              "units": {}, "order": ["k"], "overridden": {}},
+              "units": {}, "order": ["k"], "overridden": {}, "bound": []},
         "i": {"fmu": "resources/Integrator.fmu", "parameters": {}, "defaults": {"x0": 0.0},
-              "units": {}, "order": ["x0"], "overridden": {}}}
+              "units": {}, "order": ["x0"], "overridden": {}, "bound": []}}
     assert "    k = 1.0  (FMU start value)" in format_info(description).splitlines()
     assert description["connections"] == ["g.y -> i.u"]
     assert description["experiment"] == {"start_time": 0.0, "stop_time": 1.0,
