@@ -172,9 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
                           "Each process keeps a core busy while the run lasts")
     run.add_argument("--place", metavar="COMPONENT=K", action=_PlaceAction, default={},
                      help="run COMPONENT in process K (0 this one, 1..N-1 the workers); "
-                          "repeatable; the components not placed are dealt out in SSD "
-                          "order, starting with the last worker. Balance the processes' "
-                          "work for the best speed: --timing suggests a placement")
+                          "repeatable; above the SSD's own placement for N processes (an "
+                          "annotation; cooperative.ssp has one for 2), and the components "
+                          "neither places are dealt out in SSD order, starting with the "
+                          "last worker. Balance the processes' work for the best speed: "
+                          "--timing suggests a placement")
     run.add_argument("--timing", action="store_true",
                      help="after the run, print (to stderr) the microseconds per step "
                           "spent in each component's FMI calls, per process, and a "

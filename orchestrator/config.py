@@ -97,6 +97,9 @@ class SystemConfig:
     #: What the package asks for that the run ignores, as the SSP standard says (parameter
     #: names of its bindings that match no variable), one text each.
     warnings: list[str] = field(default_factory=list)
+    #: Where the SSD places the components for a number of processes (its annotation
+    #: :data:`orchestrator.ssd.PLACEMENT_ANNOTATION`): jobs -> component -> process.
+    placements: dict[int, dict[str, int]] = field(default_factory=dict)
 
     def close(self) -> None:
         """Release ``resources`` (remove a temporary extraction folder)."""

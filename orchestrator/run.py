@@ -305,8 +305,10 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         this process; ``N > 1`` starts ``N - 1`` worker processes (see
         :mod:`orchestrator.parallel`). The results are the same to the bit.
     placement : mapping of str to int, optional
-        Process of a component, ``0`` this one, ``1..jobs-1`` a worker; the others are
-        dealt out in order (:func:`orchestrator.parallel.place`).
+        Process of a component, ``0`` this one, ``1..jobs-1`` a worker; above the
+        SSD's own placement for ``jobs`` processes (its annotation
+        :data:`orchestrator.ssd.PLACEMENT_ANNOTATION`), and the components neither
+        places are dealt out in order (:func:`orchestrator.parallel.place`).
     timing : dict, optional
         Filled (also when the run fails) with ``seconds``: the stepping loop's seconds
         inside each component's FMI calls and the gathers of its inputs,
@@ -364,7 +366,21 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                            record=record)
         if in_memory:
             _check_memory(n_steps + 1, len(described.columns))
-        place(list(config.components), jobs, placement)
+        if jobs > 1:  # the SSD's placement for this many processes, under the caller's
+            placement = {**config.placements.get(jobs, {}), **(placement or {})}
+        where = place(list(config.components), jobs, placement)
+        idle = sorted(set(range(jobs)) - set(where.values()))
+        if idle:
+            warnings.warn(f"{config.source or config.name}: {jobs} processes for "
+                          f"{len(where)} components: process{'es' * (len(idle) > 1)} "
+                          f"{', '.join(map(str, idle))} step{'s' * (len(idle) == 1)} "
+                          "none", SspWarning, stacklevel=2)
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+            (os.cpu_count() or 1)
+        if jobs > cores:
+            warnings.warn(f"{jobs} processes on {cores} cores: a waiting process keeps its "
+                          "core busy, so the processes slow each other down (use at most "
+                          f"--jobs {cores})", SspWarning, stacklevel=2)
         slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
                              jobs=jobs, placement=dict(placement or {}), pool=pool)
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,

@@ -204,6 +204,9 @@ class SsdDocument:
     problems: list[str] = field(default_factory=list)
     #: What was tolerated (an empty list element other tools write), for SspWarnings.
     warnings: list[str] = field(default_factory=list)
+    #: The placements of the top-level System's annotation (:func:`_placements`): number
+    #: of processes -> component -> (process, where it is written).
+    placements: dict[int, dict[str, tuple[int, Location]]] = field(default_factory=dict)
 
 
 # ----------------------------------------------------------------------------- XML layer
@@ -602,6 +605,60 @@ def _step_size(elem: etree._Element | None, display: str,
     return None
 
 
+#: The orchestrator's own annotation (``ssc:Annotation type=...``) of a top-level System:
+#: where its components run with ``jobs`` processes (``orchestrator run --jobs N``), as
+#: ``<Placement jobs="2"><Component name="controller" process="1"/>...</Placement>`` in
+#: any namespace. Other tools ignore it, as SSP says of annotations they do not know.
+PLACEMENT_ANNOTATION = "org.cooperative-robots.orchestrator"
+
+
+def _placements(elem: etree._Element | None, display: str, problems: list[str],
+                ) -> dict[int, dict[str, tuple[int, Location]]]:
+    """The ``Placement`` elements of :data:`PLACEMENT_ANNOTATION` in ``elem``'s
+    Annotations; malformed ones are problems naming the line."""
+    found: dict[int, dict[str, tuple[int, Location]]] = {}
+    if elem is None:
+        return found
+    annotations = elem.find("ssd:Annotations", NS)
+    if annotations is None:
+        return found
+    for annotation in annotations.iterchildren(f"{{{SSC}}}Annotation"):
+        if annotation.get("type") != PLACEMENT_ANNOTATION:
+            continue
+        for node in annotation.iter("{*}Placement"):
+            jobs = _whole(node, "jobs", display, problems)
+            if jobs is None:
+                continue
+            if jobs < 2 or jobs in found:
+                problems.append(f"{_loc(display, node)}: jobs = {jobs}: "
+                                + ("a placement is for 2 processes or more" if jobs < 2
+                                   else "placed twice"))
+                continue
+            placement = found[jobs] = {}
+            for child in node.iter("{*}Component"):
+                name, process = child.get("name"), _whole(child, "process", display, problems)
+                if process is None:
+                    continue
+                if not name or name in placement or not 0 <= process < jobs:
+                    why = ("no name" if not name else f"{name!r} is placed twice"
+                           if name in placement else
+                           f"process {process} is not in 0..{jobs - 1}")
+                    problems.append(f"{_loc(display, child)}: placement for {jobs} "
+                                    f"processes: {why}")
+                    continue
+                placement[name] = (process, _loc(display, child))
+    return found
+
+
+def _whole(elem: etree._Element, attr: str, display: str, problems: list[str]) -> int | None:
+    text = elem.get(attr)
+    try:
+        return int(text)
+    except (TypeError, ValueError):
+        problems.append(f"{_loc(display, elem)}: {attr} = {text!r} is not a whole number")
+        return None
+
+
 def read_ssd(path: Path, display: str) -> SsdDocument:
     """Read, schema-validate and parse one ``.ssd`` file.
 
@@ -651,7 +708,8 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     if experiment.step_size is None:
         experiment.step_size = _step_size(system_elem, display, problems)
     return SsdDocument(display, root.get("name"), root.get("version"), system, units,
-                       experiment, problems, tolerated)
+                       experiment, problems, tolerated,
+                       _placements(system_elem, display, problems))
 
 
 #: List elements the SSP 1.0 schema wants one child in at least, which libcosim's and

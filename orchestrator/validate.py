@@ -417,6 +417,11 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     _walk(flat, doc.system, ())
     _once_per_process(flat)
     _unique_flat_names(flat)
+    for jobs, placed in doc.placements.items():
+        for name, (_, location) in placed.items():
+            if name not in flat.components:
+                flat.problem(location, f"placement for {jobs} processes: no component "
+                                       f"{name!r} (components: {', '.join(flat.components)})")
     return flat
 
 
@@ -937,5 +942,7 @@ def build_config(flat: Flat, conns: list[Connection],
         name: ComponentConfig(name, comp.fmu, dict(parameters.get(name, {})),
                               comp.definition.location)
         for name, comp in flat.components.items()}
+    placements = {jobs: {name: k for name, (k, _) in placed.items()}
+                  for jobs, placed in flat.doc.placements.items()}
     return SystemConfig(flat.doc.name, components, conns, experiment, flat.package.source,
-                        warnings=list(flat.warnings))
+                        warnings=list(flat.warnings), placements=placements)

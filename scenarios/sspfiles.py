@@ -22,6 +22,7 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
+from orchestrator.ssd import PLACEMENT_ANNOTATION
 from scenarios import parameters, wiring
 from scenarios.experiments import (
     DEFAULT_EXPERIMENT,
@@ -29,16 +30,18 @@ from scenarios.experiments import (
     STOP_TIME,
     Experiment,
     all_experiments,
+    placement,
 )
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-NSMAP_SSD = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS}
 NSMAP_SSV = {"ssv": SSV_NS, "ssc": SSC_NS}
-#: Annotation carrying the communication step of the experiment.
+#: Annotations carrying the communication step of the experiment and the placement of
+#: its components for two processes (in the namespace of the first).
 ANNOTATION_TYPE = "org.cooperative-robots.experiment"
 ANNOTATION_NS = "urn:cooperative-robots:experiment"
+NSMAP_SSD = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "coop": ANNOTATION_NS}
 #: Fixed timestamp of every zip entry, so that packing twice gives identical bytes.
 ZIP_DATE = (2005, 3, 1, 0, 0, 0)
 
@@ -109,6 +112,16 @@ def write_ssd(exp: Experiment, interfaces: dict[str, FmuInterface], path: Path,
     for (sc, sv), (ec, ev) in wiring.connections(exp):
         etree.SubElement(connections, _q(SSD_NS, "Connection"), startElement=sc,
                          startConnector=sv, endElement=ec, endConnector=ev)
+    # Where the orchestrator runs each component with --jobs 2 (its own annotation; other
+    # tools ignore it): the balanced placement of scenarios.experiments.
+    placed_two = placement(2, exp.scheme)
+    if placed_two:
+        ann = etree.SubElement(etree.SubElement(system, _q(SSD_NS, "Annotations")),
+                               _q(SSC_NS, "Annotation"), type=PLACEMENT_ANNOTATION)
+        placed = etree.SubElement(ann, _q(ANNOTATION_NS, "Placement"), jobs="2")
+        for name, process in placed_two.items():
+            etree.SubElement(placed, _q(ANNOTATION_NS, "Component"), name=name,
+                             process=str(process))
     if used_units:
         units = etree.SubElement(root, _q(SSD_NS, "Units"))
         all_units = {}

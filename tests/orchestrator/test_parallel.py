@@ -26,7 +26,9 @@ from orchestrator.master import Master, clear_stop_request, request_stop
 from orchestrator.record import MemoryObserver, read_csv
 from orchestrator.run import run
 
-pytestmark = pytest.mark.skipif(os.name != "posix", reason="workers need POSIX")
+pytestmark = [pytest.mark.skipif(os.name != "posix", reason="workers need POSIX"),
+              # Three processes on two cores, on purpose: the warning is the run's to give.
+              pytest.mark.filterwarnings("ignore:.* processes on .* cores:UserWarning")]
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -656,4 +658,79 @@ def test_a_worker_signalled_as_it_starts_serves_the_run(workers):
         assert pool.workers[0].request("messages", "nobody") == []
     finally:
         pool.close()
+    assert_all_ended(workers)
+
+
+def _with_placement(tmp_path, test_fmus, placement_xml: str) -> Path:
+    """The chain package unpacked, its top-level System annotated with ``placement_xml``
+    (the orchestrator's annotation, in a namespace of its own)."""
+    import zipfile
+
+    folder = tmp_path / "placed"
+    with zipfile.ZipFile(chain(tmp_path, test_fmus)) as archive:
+        archive.extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    text = ssd.read_text(encoding="utf-8")
+    annotation = ('<ssd:Annotations><ssc:Annotation type="org.cooperative-robots.orchestrator">'
+                  f'<p:Placements xmlns:p="urn:x">{placement_xml}</p:Placements>'
+                  '</ssc:Annotation></ssd:Annotations>')
+    at = text.rindex("</ssd:System>")
+    ssd.write_text(text[:at] + annotation + text[at:], encoding="utf-8")
+    return folder
+
+
+def test_the_ssd_placement_is_used_and_a_place_wins_over_it(tmp_path, test_fmus, workers):
+    folder = _with_placement(tmp_path, test_fmus, (
+        '<p:Placement jobs="2"><p:Component name="g1" process="1"/>'
+        '<p:Component name="i2" process="1"/><p:Component name="src" process="0"/>'
+        '<p:Component name="i1" process="0"/><p:Component name="g2" process="0"/>'
+        '</p:Placement><p:Placement jobs="3"><p:Component name="src" process="2"/>'
+        '</p:Placement>'))
+    one = run(folder, step_size=0.01)
+    timing: dict = {}
+    two = run(folder, step_size=0.01, jobs=2, timing=timing)
+    assert timing["process"] == {"src": 0, "g1": 1, "i1": 0, "i2": 1, "g2": 0}
+    np.testing.assert_array_equal(one, two)
+    timing = {}
+    run(folder, step_size=0.01, jobs=2, placement={"g1": 0, "g2": 1}, timing=timing)
+    assert timing["process"] == {"src": 0, "g1": 0, "i1": 0, "i2": 1, "g2": 1}
+    timing = {}  # for 3 processes the SSD places src only; the others are dealt out
+    run(folder, step_size=0.01, jobs=3, timing=timing)
+    assert timing["process"] == {"src": 2} | {
+        k: v for k, v in parallel.place(["g1", "i1", "i2", "g2"], 3).items()}
+    assert_all_ended(workers)
+
+
+@pytest.mark.parametrize("placement, problem", [
+    ('<p:Placement jobs="two"/>', "<Placement>: jobs = 'two' is not a whole number"),
+    ('<p:Placement jobs="1"/>', "<Placement>: jobs = 1: a placement is for 2 processes or "
+                                "more"),
+    ('<p:Placement jobs="2"/><p:Placement jobs="2"/>', "<Placement>: jobs = 2: placed twice"),
+    ('<p:Placement jobs="2"><p:Component name="g1" process="2"/></p:Placement>',
+     "<Component>: placement for 2 processes: process 2 is not in 0..1"),
+    ('<p:Placement jobs="2"><p:Component name="g1" process="1"/>'
+     '<p:Component name="g1" process="0"/></p:Placement>',
+     "<Component>: placement for 2 processes: 'g1' is placed twice"),
+    ('<p:Placement jobs="2"><p:Component name="gone" process="1"/></p:Placement>',
+     "<Component>: placement for 2 processes: no component 'gone' (components: src, g1, "
+     "i1, i2, g2)"),
+])
+def test_a_bad_ssd_placement_is_named_with_its_line(tmp_path, test_fmus, placement, problem):
+    from orchestrator.errors import SystemStructureError
+
+    folder = _with_placement(tmp_path, test_fmus, placement)
+    with pytest.raises(SystemStructureError) as caught:
+        run(folder, step_size=0.01)
+    assert "SystemStructure.ssd:" in str(caught.value) and problem in str(caught.value)
+    assert build.live_instance_count() == 0
+
+
+def test_a_process_left_without_a_component_is_a_warning(tmp_path, test_fmus, workers):
+    from orchestrator.errors import SspWarning
+
+    ssp = chain(tmp_path, test_fmus)
+    with pytest.warns(SspWarning, match=r"2 processes for 5 components: process 1 steps "
+                                        r"none"):
+        run(ssp, step_size=0.01, jobs=2, placement=dict.fromkeys(
+            ["src", "g1", "i1", "i2", "g2"], 0))
     assert_all_ended(workers)

@@ -104,6 +104,10 @@ def test_orchestrator_loads_every_component_connection_and_binding(ssp_package, 
         assert len(config.connections) == n_conn
         assert config.experiment.step_size == ex.STEP_SIZE
         assert config.experiment.stop_time == ex.STOP_TIME
+        # --jobs 2 places the components as scenarios.experiments balanced them.
+        scheme = ex.experiment(name).scheme
+        assert config.placements == {2: ex.placement(2, scheme)}
+        assert set(config.placements[2]) == set(config.components)
         q0 = config.components["irb2000"].parameters
         assert set(q0) == {f"q0[{i}]" for i in range(1, 7)}
         if name == "admittance_fref_varying":
