@@ -369,12 +369,14 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         if jobs > 1:  # the SSD's placement for this many processes, under the caller's
             placement = {**config.placements.get(jobs, {}), **(placement or {})}
         where = place(list(config.components), jobs, placement)
-        idle = sorted(set(range(jobs)) - set(where.values()))
+        # A worker with nothing to step (process 0 may be left to the orchestrator's own
+        # work: every FMU in workers isolates them from this process).
+        idle = sorted(set(range(1, jobs)) - set(where.values()))
         if idle:
             warnings.warn(f"{config.source or config.name}: {jobs} processes for "
-                          f"{len(where)} components: process{'es' * (len(idle) > 1)} "
-                          f"{', '.join(map(str, idle))} step{'s' * (len(idle) == 1)} "
-                          "none", SspWarning, stacklevel=2)
+                          f"{len(where)} components: worker process"
+                          f"{'es' * (len(idle) > 1)} {', '.join(map(str, idle))} "
+                          f"step{'s' * (len(idle) == 1)} none", SspWarning, stacklevel=2)
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
             (os.cpu_count() or 1)
         if jobs > cores:

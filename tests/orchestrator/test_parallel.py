@@ -729,8 +729,8 @@ def test_a_process_left_without_a_component_is_a_warning(tmp_path, test_fmus, wo
     from orchestrator.errors import SspWarning
 
     ssp = chain(tmp_path, test_fmus)
-    with pytest.warns(SspWarning, match=r"2 processes for 5 components: process 1 steps "
-                                        r"none"):
+    with pytest.warns(SspWarning, match=r"2 processes for 5 components: worker process 1 "
+                                        r"steps none"):
         run(ssp, step_size=0.01, jobs=2, placement=dict.fromkeys(
             ["src", "g1", "i1", "i2", "g2"], 0))
     assert_all_ended(workers)
