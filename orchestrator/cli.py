@@ -200,7 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="List the SSD files of the package and, for the selected SSD, its "
                     "components (FMU, model), connections, the parameter values after "
                     "all bindings (SI values as the FMUs receive them; a value the "
-                    "overrides change is marked with the one the package gives) and the "
+                    "overrides change is marked with the one the package gives), the "
+                    "outputs with their units (the columns of `run`'s CSV) and the "
                     "experiment (start, stop, step in s).")
     package_args(info)
     return parser

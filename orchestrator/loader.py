@@ -217,14 +217,15 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
         {name: {"fmu", "parameters", "defaults", "units", "order", "overridden",
-        "bound"}},
+        "bound", "outputs"}},
         "connections": [str, ...]}``;
         FMU paths relative to the package; ``parameters``: the values the bindings and
         overrides give, ``defaults``: the start values of the FMU's other parameters,
         ``units``: the FMU unit of each of these that has one (not "1"), ``order``:
         their names in the FMU's order, ``overridden``: for each value the overrides
         changed, the one the package alone gives (its binding, else the FMU's start
-        value), ``bound``: the names the package's own bindings give a value.
+        value), ``bound``: the names the package's own bindings give a value,
+        ``outputs``: the unit of each output, the columns a run records ("" for none).
 
     Raises
     ------
@@ -258,7 +259,9 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "overridden": {} if alone is None else {
                     k: given.get(k, starts[k]) for k, v in c.parameters.items()
                     if k in starts and not _same(v, given.get(k, starts[k]))},
-                "bound": sorted(c.parameters if alone is None else given)}
+                "bound": sorted(c.parameters if alone is None else given),
+                "outputs": {v.name: variable_unit(v) or "" for v in variables
+                            if v.causality == "output"}}
         conns = []
         for c in config.connections:
             text = f"{c.start} -> {c.end}"
@@ -278,6 +281,28 @@ def info(path: str | os.PathLike, ssd: str | None = None,
             "components": components,
             "connections": conns,
         }
+
+
+def _outputs_text(outputs: dict[str, str]) -> str:
+    """Outputs and their units, the elements of a vector in runs of one unit:
+    ``q[1..6] rad, F_sensor[1..3] N, F_sensor[4..6] N.m, quat[1..4]``."""
+    runs: list[list] = []  # [base, first index, last index, unit]; index None: a scalar
+    for name, unit in outputs.items():
+        base, bracket, rest = name.partition("[")
+        index = int(rest[:-1]) if bracket and rest[:-1].isdigit() and rest.endswith("]") \
+            else None
+        last = runs[-1] if runs else None
+        if (index is not None and last is not None and last[0] == base
+                and last[2] == index - 1 and last[3] == unit):
+            last[2] = index
+        else:
+            runs.append([base if index is not None else name, index, index, unit])
+    parts = []
+    for base, first, last, unit in runs:
+        label = base if first is None else (f"{base}[{first}]" if first == last
+                                            else f"{base}[{first}..{last}]")
+        parts.append(f"{label} {unit}" if unit else label)
+    return ", ".join(parts)
 
 
 def _same(a, b) -> bool:
@@ -307,6 +332,8 @@ def format_info(description: dict) -> str:
                     if var in overridden else "")
             lines.append(f"    {var} = {value!r}" + (f" {units[var]}" if var in units else "")
                          + note)
+        if c.get("outputs"):
+            lines.append(f"    outputs: {_outputs_text(c['outputs'])}")
     lines.append(f"connections ({len(description['connections'])}):")
     lines.extend(f"  {c}" for c in description["connections"])
     return "\n".join(lines)

@@ -363,10 +363,13 @@ def test_several_ssds_and_info(make_package):
     # orch_integrator.py); the test FMUs declare no units.
     assert description["components"] == {
         "g": {"fmu": "resources/Gain.fmu", "parameters": {}, "defaults": {"k": 1.0},
-              "units": {}, "order": ["k"], "overridden": {}, "bound": []},
+              "units": {}, "order": ["k"], "overridden": {}, "bound": [],
+              "outputs": {"y": ""}},
         "i": {"fmu": "resources/Integrator.fmu", "parameters": {}, "defaults": {"x0": 0.0},
-              "units": {}, "order": ["x0"], "overridden": {}, "bound": []}}
+              "units": {}, "order": ["x0"], "overridden": {}, "bound": [],
+              "outputs": {"x": ""}}}
     assert "    k = 1.0  (FMU start value)" in format_info(description).splitlines()
+    assert "    outputs: y" in format_info(description).splitlines()
     assert description["connections"] == ["g.y -> i.u"]
     assert description["experiment"] == {"start_time": 0.0, "stop_time": 1.0,
                                          "step_size": None}
@@ -468,3 +471,12 @@ def test_the_model_description_cache_is_bounded(test_fmus, tmp_path, monkeypatch
         validate.model_description(test_fmus[name])
     assert len(validate._md_cache) == 2
     assert validate.validated_model_description(test_fmus["Integrator"]) is not None
+
+
+def test_info_groups_the_outputs_of_a_vector_in_runs_of_one_unit():
+    from orchestrator.loader import _outputs_text
+
+    outputs = {"q[1]": "rad", "q[2]": "rad", "F[1]": "N", "F[2]": "N", "F[3]": "N.m",
+               "quat[1]": "", "quat[2]": "", "t": "s", "x[2]": "m", "x[4]": "m", "n": ""}
+    assert _outputs_text(outputs) == ("q[1..2] rad, F[1..2] N, F[3] N.m, quat[1..2], t s, "
+                                      "x[2] m, x[4] m, n")
