@@ -1,13 +1,16 @@
 # The project's vocabulary. Every target installs what it needs into .venv by itself.
 # The interpreter .venv is made from (PYTHON=... chooses another): the first Python 3.11
-# with venv and pip of the distribution's python3.11 (Debian's and Ubuntu's are built with
-# profile-guided optimization and LTO: the experiments run about 1.2 times faster under it
-# than under a default pyenv build of 3.11, README "Speed"), python3.11, then python3 on
-# PATH. An existing .venv is kept as it is (`make clean-venv` removes it).
+# with venv and pip and a shared libpython (C hosts of the FMUs preload it) of the
+# distribution's python3.11 (Debian's and Ubuntu's are built with profile-guided
+# optimization and LTO: the experiments run about 1.2 times faster under it than under a
+# default pyenv build of 3.11, README "Speed"), python3.11, then python3 on PATH. An
+# existing .venv is kept as it is (`make clean-venv` removes it).
 ifeq ($(origin PYTHON),undefined)
 PYTHON := $(or $(shell for p in /usr/bin/python3.11 python3.11 python3; do \
-	$$p -c 'import ensurepip, sys; sys.exit(sys.version_info[:2] != (3, 11))' \
-	>/dev/null 2>&1 && { echo $$p; break; }; done),python3)
+	$$p -c 'import ensurepip, os, sys, sysconfig as s; sys.exit(sys.version_info[:2] != \
+	(3, 11) or not os.path.isfile(os.path.join(s.get_config_var("LIBDIR") or "", \
+	s.get_config_var("INSTSONAME") or "")))' >/dev/null 2>&1 && { echo $$p; break; }; \
+	done),python3)
 endif
 VENV   := .venv
 PY     := $(VENV)/bin/python

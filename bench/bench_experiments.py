@@ -31,8 +31,9 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   and with the CSV formatted in-process, best of ``--repeats``; and the command line
   itself (interpreter start and imports included). In memory, with the CSV and on the
   command line also in two processes (``jobs=2``, the placement
-  :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`; in memory also the placement the
-  orchestrator deals out by itself). A run in two processes takes the worker process
+  :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`, which the SSDs carry; in memory
+  also the placement the orchestrator deals out in SSD order for an SSD without one). A
+  run in two processes takes the worker process
   the run before left idle (:meth:`orchestrator.parallel.WorkerPool.take`), as a
   second run of a session does; "worker started by the run" closes it first. The first
   run() of a fresh interpreter (imports done before the clock starts, nothing extracted
@@ -320,6 +321,10 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
              f"  {'mode':50s} {'wall s':>7s} {'cpu s':>7s} {'RTF':>6s} {'us/step':>8s}"]
     with tempfile.TemporaryDirectory(prefix="bench_whole_run_") as tmp:
         csv = Path(tmp) / "results.csv"
+        from orchestrator.parallel import place
+
+        # The SSD's own placement is PLACEMENT: "dealt" passes the SSD-order deal (what a
+        # package without a placement annotation gets) explicitly.
         two = dict(jobs=2, placement=PLACEMENT)
         modes = (("in memory (no CSV)", contextlib.nullcontext, dict(in_memory=True)),
                  ("in memory, 2 processes", contextlib.nullcontext,
@@ -327,7 +332,7 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
                  ("in memory, 2 processes, worker started by the run", fresh_workers,
                   dict(in_memory=True, **two)),
                  ("in memory, 2 processes, placement dealt", contextlib.nullcontext,
-                  dict(in_memory=True, jobs=2)),
+                  dict(in_memory=True, jobs=2, placement=place(list(PLACEMENT), 2))),
                  ("CSV, writer process (default)", contextlib.nullcontext,
                   dict(output=csv, in_memory=False)),
                  ("CSV, writer process, 2 processes", contextlib.nullcontext,

@@ -166,16 +166,17 @@ def _mapped(t: ValueMap, var: ModelVariable, value: Value, before: bool) -> Valu
 def _did_you_mean(flat: Flat, name: str) -> str:
     """A hint for an override's ``name`` that matches nothing at the top level: it is a
     variable of some components (a component-relative name, as in a component's .ssv),
-    or its component part is close to a component's name (a typo)."""
+    or it is close to the full name of a variable or a top-level system connector (a
+    typo), else the list of components."""
     owners = [c.name for c in flat.components.values() if name in c.variables]
     if owners:
         shown = " or ".join(f"{o}.{name}" for o in owners[:3])
         return f" (names are relative to the top-level system: {shown}?)"
-    head, dot, rest = name.partition(".")
-    if dot:
-        close = difflib.get_close_matches(head, list(flat.components), n=1)
-        if close:
-            return f" (did you mean {close[0]}.{rest}?)"
+    candidates = [f"{c}.{v}" for c, comp in flat.components.items() for v in comp.variables]
+    candidates += list(flat.doc.system.connectors)
+    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.8)
+    if close:
+        return f" (did you mean {close[0]}?)"
     return f" (components: {', '.join(flat.components)})"
 
 
@@ -261,13 +262,11 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
     value = float(pv_value)
     to_unit = to_unit or variable_unit(var)
     if unit and not to_unit and not suppress:
-        # Nothing to convert to: taken as it is only when that is no conversion at all
-        # (a unit with factor 1 and offset 0), else N.mm would silently pass for N.m.
+        # Nothing to convert to: a defined unit that scales (N.mm) is refused, else 200 N.mm
+        # would silently pass for 200 N.m; one of factor 1 and offset 0, or a name no
+        # <Units> defines (unit="1", as other tools write it), is taken as it is.
         u_from = flat.unit(unit, comp, pset.units)
-        if u_from is None:
-            raise ValueError(f"unit {unit!r} is not defined (neither in the parameter set, "
-                             f"the SSD <Units> nor the FMU's UnitDefinitions)")
-        if (u_from.factor, u_from.offset) != (1.0, 0.0):
+        if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
             raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} x "
                              f"value + {u_from.offset:.12g}), but the variable declares no "
                              "unit to convert it to: give the value in the FMU's own unit "

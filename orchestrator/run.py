@@ -120,7 +120,7 @@ def thin_run(t0: float, stop: float, h: float) -> str | None:
     if stop == t0:
         return (f"the stop time is the start time ({t0:g} s): no step, the results are the "
                 "initial row only")
-    if h > stop - t0:
+    if t0 + h > stop + 1e-9 * h:  # the slack of step_count: 0.1 s from 0.2 to 0.3 s fits
         return (f"the step size {h:g} s is longer than the run from {t0:g} to {stop:g} s: "
                 "at most one step")
     return None
@@ -359,7 +359,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         n_steps, _, short = last_steps(t0, stop, h, n_steps, models)
         if short is not None:
             warnings.warn(f"{config.source or config.name}: {short}", SspWarning, stacklevel=2)
-        thin = thin_run(t0, stop, h)
+        thin = thin_run(t0, stop, h) if short is None else None  # one warning, one cause
         if thin is not None:
             warnings.warn(f"{config.source or config.name}: {thin}", SspWarning, stacklevel=2)
         described = Master(config, _Described(models), algorithm=algorithm, loop=loop,

@@ -707,6 +707,15 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
             _step_size(exp, display, problems), _loc(display, exp))
     if experiment.step_size is None:
         experiment.step_size = _step_size(system_elem, display, problems)
+    for nested in system_elem.iter(f"{{{SSD}}}System"):
+        annotations = nested.find("ssd:Annotations", NS)
+        if nested is not system_elem and annotations is not None and any(
+                a.get("type") == PLACEMENT_ANNOTATION
+                for a in annotations.iterchildren(f"{{{SSC}}}Annotation")):
+            tolerated.append(f"{display}:{nested.sourceline}: the placement annotation of "
+                             f"the nested system {nested.get('name')!r} is ignored: a "
+                             "placement belongs to the top-level System, naming the "
+                             "components with dotted names (sub.g)")
     return SsdDocument(display, root.get("name"), root.get("version"), system, units,
                        experiment, problems, tolerated,
                        _placements(system_elem, display, problems))

@@ -64,7 +64,9 @@ from .units import Unit, UnitError, compose, conversion, unit_from_attributes
 #: parsed again for nothing (about 3 ms each). At most :data:`_MD_CACHE_SIZE` are kept.
 _md_cache: dict[bytes, ModelDescription] = {}
 _MD_CACHE_SIZE = 64
-_md_keys: dict[tuple[str, int, int], bytes] = {}
+_md_keys: dict[tuple, bytes] = {}
+#: A larger modelDescription.xml is not hashed (a zip bomb would be inflated for it).
+_MD_HASHED_BYTES = 16 << 20
 
 SOURCE_CAUSALITIES = ("output", "parameter", "calculatedParameter")
 _KIND_CAUSALITY = {"input": "input", "output": "output", "parameter": "parameter",
@@ -113,14 +115,23 @@ def _md_key(fmu: Path) -> bytes | None:
     cannot be read as a zip entry (fmpy then reads it and says why in its own words)."""
     try:
         st = fmu.stat()
-        where = (str(fmu.resolve()), st.st_size, st.st_mtime_ns)
+        # ctime too: a rewrite keeping size and mtime (an unzip of fixed-date entries over
+        # the old files) still changes it, and nothing can set it back.
+        where = (str(fmu.resolve()), st.st_size, st.st_mtime_ns, st.st_ino, st.st_ctime_ns)
     except OSError:
         return None
     key = _md_keys.get(where)
     if key is None:
         try:
             with zipfile.ZipFile(fmu) as archive:
-                key = hashlib.sha256(archive.read("modelDescription.xml")).digest()
+                entry = archive.getinfo("modelDescription.xml")
+                if entry.file_size > _MD_HASHED_BYTES:  # not cached: fmpy reads it, or
+                    return None                         # says why it cannot
+                digest = hashlib.sha256()
+                with archive.open(entry) as stream:  # stops at file_size, whatever it holds
+                    for chunk in iter(lambda: stream.read(1 << 20), b""):
+                        digest.update(chunk)
+                key = digest.digest()
         except Exception:  # noqa: BLE001 - any unreadable archive: fmpy's message tells why
             return None
         if len(_md_keys) >= _MD_CACHE_SIZE:

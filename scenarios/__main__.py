@@ -53,6 +53,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     wall = time.perf_counter() - t0
     sim = float(result["time"][-1] - result["time"][0])
     if len(result) < 2:  # the stop time is the start time: nothing to plot
+        (out / f"{exp.name}.png").unlink(missing_ok=True)  # an earlier run's is not this one
         print(f"{exp.name:28s} {wall:6.1f} s wall, no step -> {csv_path} (no plot)")
         return result
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
@@ -155,6 +156,10 @@ def _check_overrides(ssp: Path, chosen: list, overrides: dict) -> None:
 
 def _command(args, overrides: dict) -> int:
     """One command of :func:`main`; returns the exit status."""
+    if args.names and args.command != "run":
+        print(f"error: `{args.command}` takes no experiment names (got "
+              f"{' '.join(args.names)}); `run NAME ...` runs chosen ones", file=sys.stderr)
+        return 2
     if args.command == "pack":
         out = args.out if args.out != Path("results") else Path("build/ssp")
         print(f"wrote {sspfiles.pack(args.fmus, out)}")
@@ -164,16 +169,13 @@ def _command(args, overrides: dict) -> int:
               f"`make build` first, or give --ssp", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.names and args.command != "run":
-        print(f"error: `{args.command}` takes no experiment names (got "
-              f"{' '.join(args.names)}); `run NAME ...` runs chosen ones", file=sys.stderr)
-        return 2
     if args.command == "demo":
         exp = ex.experiment(ex.DEFAULT_EXPERIMENT)
         run_one(args.ssp, exp, args.out, args.step_size, args.algorithm, overrides, args.jobs,
                 stop_time=args.stop_time)
         print(f"results: {args.out / (exp.name + '.csv')}")
-        print(f"plot:    {args.out / (exp.name + '.png')}")
+        if (args.out / f"{exp.name}.png").is_file():
+            print(f"plot:    {args.out / (exp.name + '.png')}")
         if not args.no_animation:
             from robotics import viz
 

@@ -152,6 +152,9 @@ def test_the_likely_slips_get_a_hint(tmp_path, test_fmus, c_fmu):
         "mean src.a?)" in text
     assert "'zzz.a': no element or system connector of that name in system 'top' " \
         "(components: src, sub.g, t, c)" in text
+    with pytest.raises(SystemStructureError, match=r"'sub\.gg\.k': .* \(did you mean "
+                                                   r"sub\.g\.k\?\)"):
+        run(ssp, parameters={"sub.gg.k": 2.0})  # in a nested system: the whole name
 
 
 @pytest.mark.parametrize("value,problem", [
@@ -327,6 +330,10 @@ def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, t
     plain = ssv(tmp_path, "s.ssv", w.parameter("src.a", "Real", 250.0, unit="s"),
                 unit_defs=w.units(("s", {"s": "1"})))
     assert info(ssp, parameter_sets=[plain])["components"]["src"]["parameters"]["a"] == 250.0
+    # A unit no <Units> defines (unit="1", as other tools write it) converts nothing either.
+    for unit in ("1", "m"):
+        bare = ssv(tmp_path, "bare.ssv", w.parameter("src.a", "Real", 4.0, unit=unit))
+        assert info(ssp, parameter_sets=[bare])["components"]["src"]["parameters"]["a"] == 4.0
 
 
 CELSIUS = w.units(("K", {"K": "1"}), ("degC", {"K": "1", "offset": "273.15"}),

@@ -734,3 +734,28 @@ def test_a_process_left_without_a_component_is_a_warning(tmp_path, test_fmus, wo
         run(ssp, step_size=0.01, jobs=2, placement=dict.fromkeys(
             ["src", "g1", "i1", "i2", "g2"], 0))
     assert_all_ended(workers)
+
+
+def test_a_placement_on_a_nested_system_is_a_warning_naming_it(tmp_path, test_fmus, c_fmu):
+    import zipfile
+
+    from test_overrides import package as nested_package
+
+    from orchestrator.errors import SspWarning
+    from orchestrator.loader import load
+
+    folder = tmp_path / "nested"
+    with zipfile.ZipFile(nested_package(tmp_path, test_fmus, c_fmu)) as archive:
+        archive.extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    text = ssd.read_text(encoding="utf-8")
+    at = text.index("</ssd:System>")  # the nested system "sub" closes first
+    ssd.write_text(text[:at] + '<ssd:Annotations><ssc:Annotation type="org.cooperative-'
+                   'robots.orchestrator"><p:Placement xmlns:p="urn:x" jobs="2">'
+                   '<p:Component name="zz" process="5"/></p:Placement></ssc:Annotation>'
+                   '</ssd:Annotations>' + text[at:], encoding="utf-8")
+    with pytest.warns(SspWarning, match=r"SystemStructure\.ssd:\d+: the placement annotation "
+                                        r"of the nested system 'sub' is ignored"):
+        config = load(folder)
+    assert config.placements == {}
+    config.close()

@@ -273,6 +273,14 @@ def test_a_run_of_no_step_or_of_one_long_step_is_a_warning(tmp_path, test_fmus, 
     np.testing.assert_allclose(result["i1.x"][-1], stop, rtol=1e-15)
 
 
+def test_a_step_that_fits_the_run_to_rounding_is_no_warning():
+    from orchestrator.run import step_count, thin_run
+
+    for t0, stop in ((0.2, 0.3), (1.1, 1.2)):  # 0.3 - 0.2 < 0.1 in floating point
+        assert step_count(t0, stop, 0.1) == 1 and thin_run(t0, stop, 0.1) is None
+    assert "longer than the run" in thin_run(0.0, 0.05, 0.1)
+
+
 def test_algebraic_loop_of_two_gains_is_named(tmp_path, test_fmus):
     comps = [("a", "Gain", [IN, OUT], []), ("b", "Gain", [IN, OUT], [])]
     ssp = package(tmp_path, test_fmus, comps, [("a.y", "b.u"), ("b.y", "a.u")])

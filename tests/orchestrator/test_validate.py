@@ -467,10 +467,48 @@ def test_the_model_description_cache_is_bounded(test_fmus, tmp_path, monkeypatch
     monkeypatch.setattr(validate, "_md_cache", {})
     monkeypatch.setattr(validate, "_md_keys", {})
     monkeypatch.setattr(validate, "_MD_CACHE_SIZE", 2)
-    for name in ("Gain", "Integrator", "Gain"):
+    for name in ("Gain", "Integrator", "Source"):
         validate.model_description(test_fmus[name])
     assert len(validate._md_cache) == 2
+    assert validate.validated_model_description(test_fmus["Gain"]) is None  # the oldest
     assert validate.validated_model_description(test_fmus["Integrator"]) is not None
+    assert validate.validated_model_description(test_fmus["Source"]) is not None
+
+
+def test_a_rewrite_in_place_is_read_again_and_a_huge_description_is_not_hashed(
+        test_fmus, tmp_path, monkeypatch):
+    """Same path, size and modification time (an unzip of fixed-date entries over the old
+    file): the changed content is read, not the cached one. A modelDescription.xml over
+    the hashing bound is read by fmpy each time, never inflated for a key."""
+    import os
+    import zipfile
+
+    from orchestrator import validate
+
+    monkeypatch.setattr(validate, "_md_cache", {})
+    monkeypatch.setattr(validate, "_md_keys", {})
+
+    def variant(path, old: bytes, new: bytes):
+        with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(path, "w") as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = data.replace(old, new, 1)
+                dst.writestr(item, data)
+
+    fmu = tmp_path / "Gain.fmu"
+    variant(fmu, b'description="', b'description="aaaaa ')
+    st = fmu.stat()
+    assert validate.model_description(fmu).description.startswith("aaaaa ")
+    variant(fmu, b'description="', b'description="bbbbb ')
+    os.utime(fmu, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert fmu.stat().st_size == st.st_size and fmu.stat().st_mtime_ns == st.st_mtime_ns
+    assert validate.model_description(fmu).description.startswith("bbbbb ")
+
+    monkeypatch.setattr(validate, "_MD_HASHED_BYTES", 100)
+    monkeypatch.setattr(validate, "_md_keys", {})
+    assert validate._md_key(fmu) is None
+    assert validate.model_description(fmu).description.startswith("bbbbb ")
 
 
 def test_info_groups_the_outputs_of_a_vector_in_runs_of_one_unit():

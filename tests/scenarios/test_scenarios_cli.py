@@ -86,10 +86,21 @@ def test_a_run_of_no_step_writes_its_row_and_no_plot(ssp_package, tmp_path, caps
     assert not (tmp_path / "position_fref0.png").exists()
 
 
-@pytest.mark.parametrize("command", ["demo", "all"])
+@pytest.mark.parametrize("command", ["demo", "all", "pack"])
 def test_names_given_to_a_command_that_takes_none_are_an_error(ssp_package, tmp_path,
                                                                capsys, command):
+    out = tmp_path / "not_made"
     assert main([command, "admittance_fref0", "--ssp", str(ssp_package), "--out",
-                 str(tmp_path)]) == 2
+                 str(out)]) == 2
     assert f"`{command}` takes no experiment names (got admittance_fref0)" in \
         capsys.readouterr().err
+    assert not out.exists()  # refused before anything is written
+
+
+def test_a_demo_of_no_step_announces_no_plot_and_leaves_no_old_one(ssp_package, tmp_path,
+                                                                   capsys):
+    stale = tmp_path / "admittance_fref0_pulse.png"
+    stale.write_bytes(b"an earlier run's plot")
+    assert main(["demo", "--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time",
+                 "0", "--no-animation"]) == 0
+    assert "plot:" not in capsys.readouterr().out and not stale.exists()
