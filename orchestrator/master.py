@@ -196,7 +196,7 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
 
 
 def _vector_hint(pattern: str, models: Mapping[str, ModelInfo]) -> str:
-    """`` (it is a vector: 'c.q[*]'?)`` when ``pattern`` plus ``[*]`` would match."""
+    """`` (a vector: 'c.q[*]'?)`` when ``pattern`` plus ``[*]`` would match."""
     vector = _glob_regex(pattern + "[*]")
     if any(vector.match(f"{c}.{v.name}") for c, m in models.items()
            for v in m.variables.values() if v.type in TYPES):

@@ -141,7 +141,10 @@ def test_no_fmu_imports_scipy(unzipped):
     code = ("import sys\nfrom fmpy import simulate_fmu\n"
             "for folder in sys.argv[1:]:\n"
             "    simulate_fmu(folder, stop_time=0.02, output_interval=0.01)\n"
-            "print(*sorted(m for m in sys.modules if m.partition('.')[0] == 'scipy'))\n")
+            "print(*sorted(m for m in sys.modules if m.partition('.')[0] == 'scipy'))\n"
+            # Past pythonfmu 0.7's write to freed memory at exit, which can abort a process
+            # that ran its FMUs ('corrupted double-linked list', README "Known limits").
+            "from orchestrator.process import exit_process\nexit_process(0)\n")
     proc = subprocess.run([sys.executable, "-c", code, *folders], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]
