@@ -267,7 +267,9 @@ def test_a_file_size_limit_met_while_writing_keeps_the_rows_before(tmp_path, tes
         "try:\n"
         f"    run({str(ssp)!r}, output={str(out)!r}, in_memory=False)\n"
         "except SspError as exc:\n"
-        "    print(exc)\n")
+        "    print(exc)\n"
+        "from orchestrator.process import exit_process\n"  # past pythonfmu's exit-time bug
+        "exit_process(0)\n")
     proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr

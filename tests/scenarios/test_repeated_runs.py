@@ -22,6 +22,8 @@ SCRIPT = textwrap.dedent("""
                 "impedance_fref0.ssd", "admittance_fref0_pulse.ssd"]:
         r = run(sys.argv[1], ssd=ssd, stop_time=0.05, record=["contact.F_contact[3]"])
         print(ssd, len(r), flush=True)
+    from orchestrator.process import exit_process  # past pythonfmu's exit-time bug
+    exit_process(0)
 """)
 
 
