@@ -261,19 +261,19 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
         return pv_value
     value = float(pv_value)
     to_unit = to_unit or variable_unit(var)
-    if unit and not to_unit and not suppress:
-        # Nothing to convert to: a defined unit that scales (N.mm) is refused, else 200 N.mm
-        # would silently pass for 200 N.m; one of factor 1 and offset 0, or a name no
-        # <Units> defines (unit="1", as other tools write it), is taken as it is.
+    if unit and unit != to_unit and not suppress:
         u_from = flat.unit(unit, comp, pset.units)
-        if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
-            raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} x "
-                             f"value + {u_from.offset:.12g}), but the variable declares no "
-                             "unit to convert it to: give the value in the FMU's own unit "
-                             "without a unit attribute, or declare the unit on the "
-                             "component's connector")
-    if unit and to_unit and unit != to_unit and not suppress:
-        u_from = flat.unit(unit, comp, pset.units)
+        if not to_unit:
+            # Nothing to convert to: a defined unit that scales (N.mm) is refused, else
+            # 200 N.mm would silently pass for 200 N.m; one of factor 1 and offset 0, or a
+            # name no <Units> defines (unit="1", as other tools write it), is taken as is.
+            if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
+                raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} "
+                                 f"x value + {u_from.offset:.12g}), but the variable declares "
+                                 "no unit to convert it to: give the value in the FMU's own "
+                                 "unit without a unit attribute, or declare the unit on the "
+                                 "component's connector")
+            return value
         u_to = flat.unit(to_unit, comp, pset.units)
         missing = [n for n, u in ((unit, u_from), (to_unit, u_to)) if u is None]
         if missing:

@@ -384,7 +384,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                           "core busy, so the processes slow each other down (use at most "
                           f"--jobs {cores})", SspWarning, stacklevel=2)
         slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
-                             jobs=jobs, placement=dict(placement or {}), pool=pool)
+                             jobs=jobs, placement=where, pool=pool)
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,

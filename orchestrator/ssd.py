@@ -617,14 +617,7 @@ def _placements(elem: etree._Element | None, display: str, problems: list[str],
     """The ``Placement`` elements of :data:`PLACEMENT_ANNOTATION` in ``elem``'s
     Annotations; malformed ones are problems naming the line."""
     found: dict[int, dict[str, tuple[int, Location]]] = {}
-    if elem is None:
-        return found
-    annotations = elem.find("ssd:Annotations", NS)
-    if annotations is None:
-        return found
-    for annotation in annotations.iterchildren(f"{{{SSC}}}Annotation"):
-        if annotation.get("type") != PLACEMENT_ANNOTATION:
-            continue
+    for annotation in _own_annotations(elem):
         for node in annotation.iter("{*}Placement"):
             jobs = _whole(node, "jobs", display, problems)
             if jobs is None:
@@ -648,6 +641,16 @@ def _placements(elem: etree._Element | None, display: str, problems: list[str],
                     continue
                 placement[name] = (process, _loc(display, child))
     return found
+
+
+def _own_annotations(elem: etree._Element | None) -> list[etree._Element]:
+    """The ``ssc:Annotation`` elements of type :data:`PLACEMENT_ANNOTATION` in the
+    ``ssd:Annotations`` of ``elem`` (a System)."""
+    annotations = None if elem is None else elem.find("ssd:Annotations", NS)
+    if annotations is None:
+        return []
+    return [a for a in annotations.iterchildren(f"{{{SSC}}}Annotation")
+            if a.get("type") == PLACEMENT_ANNOTATION]
 
 
 def _whole(elem: etree._Element, attr: str, display: str, problems: list[str]) -> int | None:
@@ -708,10 +711,7 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     if experiment.step_size is None:
         experiment.step_size = _step_size(system_elem, display, problems)
     for nested in system_elem.iter(f"{{{SSD}}}System"):
-        annotations = nested.find("ssd:Annotations", NS)
-        if nested is not system_elem and annotations is not None and any(
-                a.get("type") == PLACEMENT_ANNOTATION
-                for a in annotations.iterchildren(f"{{{SSC}}}Annotation")):
+        if nested is not system_elem and _own_annotations(nested):
             tolerated.append(f"{display}:{nested.sourceline}: the placement annotation of "
                              f"the nested system {nested.get('name')!r} is ignored: a "
                              "placement belongs to the top-level System, naming the "

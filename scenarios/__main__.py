@@ -197,12 +197,12 @@ def _command(args, overrides: dict) -> int:
     # figure order otherwise.
     needed = {t.name for t in (twins(e)[1] for e in chosen) if t is not None}
     names = {e.name for e in chosen}
-    for twin in sorted(needed - names):
-        with_it = sorted(e.name for e in chosen if twins(e)[1] is not None
-                         and twins(e)[1].name == twin)
-        print(f"note: the plot of {', '.join(with_it)} has no panels of the response to "
-              f"F_ref: that needs the same run with F_ref = 0, {twin}; add it to the "
-              "command", file=sys.stderr)
+    for e in chosen:
+        twin = twins(e)[1]
+        if twin is not None and twin.name not in names:
+            print(f"note: the plot of {e.name} has no panels of the response to F_ref: that "
+                  f"needs the same run with F_ref = 0, {twin.name}; add it to the command",
+                  file=sys.stderr)
     results: dict[str, object] = {}
     for e in sorted(chosen, key=lambda e: e.name not in needed):
         twin = twins(e)[1]

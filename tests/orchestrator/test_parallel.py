@@ -696,8 +696,7 @@ def test_the_ssd_placement_is_used_and_a_place_wins_over_it(tmp_path, test_fmus,
     assert timing["process"] == {"src": 0, "g1": 0, "i1": 0, "i2": 1, "g2": 1}
     timing = {}  # for 3 processes the SSD places src only; the others are dealt out
     run(folder, step_size=0.01, jobs=3, timing=timing)
-    assert timing["process"] == {"src": 2} | {
-        k: v for k, v in parallel.place(["g1", "i1", "i2", "g2"], 3).items()}
+    assert timing["process"] == {"src": 2} | parallel.place(["g1", "i1", "i2", "g2"], 3)
     assert_all_ended(workers)
 
 
