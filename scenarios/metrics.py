@@ -22,6 +22,7 @@ Definitions
 * ``lag[i]``, ``track_rms[i]``: for a varying F_ref, the time shift (s, 0 to 1 s in 1 ms
   steps) that best aligns the response to the reference with ``F_ref[i]``, and the RMS of
   what is left after that shift.
+* ``peak_dev``: the largest translational deviation ``|dX_xyz|`` over the run, m.
 * ``pulse_peak``: the peak *extra* position deviation the disturbance causes, m: the
   largest ``|dX_xyz(t) - dX_xyz,twin(t)|`` after the pulse starts, where the twin is the
   same scheme and reference without the pulse.
@@ -30,6 +31,7 @@ Definitions
   relative to each scheme's own peak; against one absolute bar of 10-20 um the direct
   force PI's slow integral tail makes it the slowest (0.7-1.0 s against 0.66-0.79 s for
   admittance, default experiments).
+* ``results/summary.csv`` writes each figure's unit in its header (:func:`unit`).
 * The RMS and peak figures are over the whole run, the motion (0-4.2 s) and the hold
   after it; ``ss_err`` is over the hold only (the end of the run).
 """
@@ -43,6 +45,19 @@ STEADY_WINDOW = 0.5
 #: Fraction of the peak extra deviation below which the disturbance counts as removed.
 REMOVED_FRACTION = 0.05
 N = 6
+
+
+def unit(figure: str) -> str:
+    """Unit of a figure of :func:`summarize` (``"rms_F[4]"`` -> ``"N.m"``), as
+    ``results/summary.csv`` writes it in its header."""
+    base, _, index = figure.partition("[")
+    if base in ("rise", "lag", "pulse_removal"):
+        return "s"
+    if base in ("peak_dev", "pulse_peak"):
+        return "m"
+    if base in ("rms_F", "peak_F", "ss_err", "track_rms") and index:
+        return "N" if int(index.rstrip("]")) <= 3 else "N.m"
+    raise KeyError(f"no unit known for the figure {figure!r}")
 
 
 def column(result: np.ndarray, name: str) -> np.ndarray:

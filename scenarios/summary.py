@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from scenarios import experiments as ex
-from scenarios.metrics import summarize
+from scenarios.metrics import summarize, unit
 
 
 def twins(exp: ex.Experiment) -> tuple[ex.Experiment | None, ex.Experiment | None]:
@@ -35,12 +35,14 @@ def summary_rows(results: dict[str, object]) -> list[dict[str, object]]:
 
 
 def write_summary(results: dict[str, object], path: Path) -> Path:
-    """``summary.csv``: one row per experiment, blank where a figure does not apply."""
+    """``summary.csv``: one row per experiment, blank where a figure does not apply; each
+    figure's header names its unit, ``rms_F[4] (N.m)``."""
     rows = summary_rows(results)
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
+        w = csv.writer(f)
+        w.writerow([k if k in ("experiment", "figure") else f"{k} ({unit(k)})"
+                    for k in rows[0]])
         for row in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) and not math.isnan(v) else
-                            ("" if isinstance(v, float) else v)) for k, v in row.items()})
+            w.writerow([f"{v:.6g}" if isinstance(v, float) and not math.isnan(v) else
+                        ("" if isinstance(v, float) else v) for v in row.values()])
     return path

@@ -86,3 +86,24 @@ def test_summarize_rms_peak_and_steady_state_error():
     assert out["ss_err[2]"] == pytest.approx(0.25)
     assert out["ss_err[1]"] == pytest.approx(0.0, abs=0.05)  # a whole period's mean
     assert math.isnan(out["rise[2]"])  # no reference twin given
+
+
+def test_summary_csv_names_each_figure_with_its_unit(tmp_path):
+    # One run without twins: the header carries the units (N for forces, N.m for
+    # torques, s for times, m for deviations) and the figures without a twin are blank.
+    import csv
+
+    from scenarios.summary import write_summary
+
+    cols = {f"contact.F_contact[{i}]": np.full(len(T), float(i)) for i in range(1, 7)}
+    cols.update({f"contact.dX[{i}]": np.zeros(len(T)) for i in range(1, 7)})
+    cols["contact.dX[3]"] = np.full(len(T), 2e-3)
+    path = write_summary({"position_fref0_pulse": _result(cols)}, tmp_path / "summary.csv")
+    with open(path, newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["experiment"] == "position_fref0_pulse"
+    assert row["rms_F[2] (N)"] == "2" and row["peak_F[5] (N.m)"] == "5"
+    assert row["ss_err[4] (N.m)"] == "-4"
+    assert row["peak_dev (m)"] == "0.002"
+    assert row["rise[1] (s)"] == "" and row["pulse_removal (s)"] == ""
+    assert set(row) >= {"lag[6] (s)", "track_rms[3] (N)", "pulse_peak (m)"}
