@@ -59,8 +59,9 @@ def _default_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return T6[:3, 3], quat_from_rot(T6[:3, :3]), Tb[:3, 3], quat_from_rot(Tb[:3, :3])
 
 
-#: Read at import: a later instance may come from another extraction than this module.
-_DEFAULT_POSES = _default_poses()
+#: Computed once per process (see fmus/__init__.py): this file runs again on every
+#: fmi2Instantiate, perhaps from the deleted folder of an earlier extraction.
+_DEFAULT_POSES = fmus.once("BeamContact.poses", _default_poses)
 
 
 class BeamContact(CoopSlave):

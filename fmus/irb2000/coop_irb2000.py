@@ -28,7 +28,8 @@ N = 6
 T_DEFAULT = 0.03
 #: Default initial joints: the first row of the bundled default trajectory table, so the
 #: robot starts where the default Trajectory FMU starts.
-Q0_DEFAULT = load_table(fmus.default_table(_ROOT))[2][0].tolist()
+Q0_DEFAULT = fmus.once("IRB2000.q0", lambda: tuple(load_table(fmus.default_table(_ROOT))[2][0]
+                                                     .tolist()))
 
 
 class IRB2000(JointPlant):

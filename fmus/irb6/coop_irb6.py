@@ -30,7 +30,8 @@ _ZEROS = (0.0,) * N
 _LIMITS = (irb6.JOINT_LIMITS[0].tolist(), irb6.JOINT_LIMITS[1].tolist())
 #: Default initial joints: the first row of the bundled default trajectory table, so the
 #: robot starts where the default Trajectory FMU starts.
-Q0_DEFAULT = load_table(fmus.default_table(_ROOT))[1][0].tolist()
+Q0_DEFAULT = fmus.once("IRB6.q0", lambda: tuple(load_table(fmus.default_table(_ROOT))[1][0]
+                                                  .tolist()))
 
 
 class IRB6(JointPlant):

@@ -428,34 +428,65 @@ def test_a_step_size_that_is_not_positive_and_finite_is_refused(open_fmu, model,
 _SEQUENCE = """
 import shutil, sys, tempfile
 from fmpy import extract, simulate_fmu
-for fmu in sys.argv[1:]:
-    folder = extract(fmu, tempfile.mkdtemp())
-    result = simulate_fmu(folder, stop_time=0.05)
-    print(fmu, len(result), flush=True)
-    shutil.rmtree(folder)  # as simulate_fmu(fmu) does with its own extraction
+whole = sys.argv[1] == "whole"
+for fmu in sys.argv[2:]:
+    if whole:  # fmpy extracts into a folder of its own and deletes it after the run
+        result = simulate_fmu(fmu, stop_time=0.05)
+    else:
+        folder = extract(fmu, tempfile.mkdtemp())
+        result = simulate_fmu(folder, stop_time=0.05)
+        shutil.rmtree(folder)  # as simulate_fmu(fmu) does with its own extraction
+    print(fmu, len(result), repr(result[-1].tolist()), flush=True)
 from orchestrator.process import exit_process
 exit_process(0)
 """
 
 
+def _run_in_sequence(fmu_path, order, how="extract"):
+    """Run the FMUs of ``order`` one after the other in one fresh process, each folder
+    deleted after its run; ``{model: [last row of each of its runs]}``."""
+    import subprocess
+
+    paths = [str(fmu_path(model)) for model in order]
+    done = subprocess.run([sys.executable, "-c", _SEQUENCE, how, *paths],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr[-3000:]
+    lines = [line.split(" ", 2) for line in done.stdout.splitlines()]
+    assert [line[0] for line in lines] == paths, done.stdout
+    rows: dict[str, list[str]] = {}
+    for model, (_, _, last) in zip(order, lines, strict=True):
+        rows.setdefault(model, []).append(last)
+    return rows
+
+
+ALL_MODELS = ["Signals", "IRB6", "IRB2000", "BeamContact", "DirectForce", "Impedance",
+              "Admittance", "Trajectory"]
+
+
 @pytest.mark.parametrize("order", [
     ["Signals", "IRB6", "IRB2000", "BeamContact", "DirectForce", "Admittance", "Trajectory"],
     ["Trajectory", "IRB2000", "Impedance", "IRB6", "BeamContact"],
-    # The same FMU again: its module comes back from sys.modules, its data from the
-    # new folder (other FMUs twice crash in pythonfmu, README "Known limits and traps").
+    # The same FMU again: pythonfmu runs its slave file again, in the module of the first
+    # instantiation, which names the deleted folder; what it reads at module level comes
+    # from the first run (fmus.once), the rest from the new folder.
     ["Trajectory", "Signals", "Trajectory"],
+    ALL_MODELS + ALL_MODELS[::-1],
 ])
 def test_each_fmu_reads_its_own_bundle_when_an_earlier_ones_folder_is_gone(fmu_path, order):
     # Every FMU bundles robotics/ and fmus/, shared in the host through sys.modules by
     # the first FMU that imports them; an FMU instantiated after that FMU's folder was
     # deleted still finds the modules it imports first and its default trajectory table.
-    import subprocess
+    for model, rows in _run_in_sequence(fmu_path, order).items():
+        assert len(set(rows)) == 1, f"{model}: its runs differ: {rows}"
 
-    paths = [str(fmu_path(model)) for model in order]
-    done = subprocess.run([sys.executable, "-c", _SEQUENCE, *paths], capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr[-3000:]
-    assert [line.split()[0] for line in done.stdout.splitlines()] == paths, done.stdout
+
+def test_fmpys_simulate_fmu_runs_every_fmu_twice_in_one_process(fmu_path):
+    # fmpy's plain idiom, simulate_fmu("X.fmu") again and again: each call extracts the
+    # FMU into a new folder and deletes it after the run. The second run of IRB6,
+    # IRB2000 and BeamContact used to crash the process in fmi2Instantiate (their slave
+    # files read the trajectory table at module level, from the deleted first folder).
+    for model, rows in _run_in_sequence(fmu_path, ALL_MODELS * 2, "whole").items():
+        assert len(rows) == 2 and rows[0] == rows[1], f"{model}: {rows}"
 
 
 @pytest.mark.parametrize("t", [math.inf, -math.inf, math.nan])
