@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -403,6 +404,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"orchestrator {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `orchestrator info ... | head`: the reader has what it wanted
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes it
+        return 128 + signal.SIGPIPE
 
 
 def entry() -> None:

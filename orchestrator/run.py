@@ -425,9 +425,24 @@ def _check_output(output: Path, path: Path, package) -> None:
     inside = root is not None and target.is_relative_to(root) and target.exists()
     if target == path.resolve() or (inside and (
             target.suffix.lower() in _PACKAGE_SUFFIXES
-            or "resources" in target.relative_to(root).parts)):
+            or "resources" in target.relative_to(root).parts)) or _hard_link_into(target,
+                                                                                  path):
         raise ExperimentError(f"the results file {output} is the package {path} or one of "
                               f"its files: give another --output")
+
+
+def _hard_link_into(target: Path, path: Path) -> bool:
+    """``target`` is another name (a hard link) of the package archive ``path`` or of a
+    file of the package folder ``path``."""
+    try:
+        st = target.stat()
+        if st.st_nlink < 2:
+            return False
+        source = path.resolve()
+        files = [source] if source.is_file() else (p for p in source.rglob("*") if p.is_file())
+        return any(os.path.samestat(st, p.stat()) for p in files)
+    except OSError:  # no such file yet, or one the check cannot read: the run's own error
+        return False
 
 
 class _Described(dict):

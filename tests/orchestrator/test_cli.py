@@ -108,6 +108,13 @@ def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, tes
     assert main(["run", str(folder), "--step-size", "0.1", "-o", str(fmu)]) == 1
     assert "one of its files: give another --output" in capsys.readouterr().err
     assert fmu.read_bytes() == fmu_bytes
+    # Another name of the same file (a hard link) is the same file.
+    for victim, source in ((ssp, ssp), (fmu, folder)):
+        link = tmp_path / f"link_{victim.name}.csv"
+        os.link(victim, link)
+        assert main(["run", str(source), "--step-size", "0.1", "-o", str(link)]) == 1
+        assert "is the package" in capsys.readouterr().err
+    assert ssp.read_bytes() == before and fmu.read_bytes() == fmu_bytes
     for _ in range(2):  # an earlier run's results in the folder may be replaced
         assert main(["run", str(folder), "--step-size", "0.1", "-o",
                      str(folder / "new.csv")]) == 0
@@ -122,6 +129,18 @@ def test_run_prints_a_failed_terminate(tmp_path, test_fmus, capsys):
     assert captured.err.startswith("orchestrator run: [teardown] component 'f': "
                                    "fmi2Terminate returned fmi2Fatal; FMU log: ")
     assert "deliberate failure of fmi2Terminate" in captured.err
+
+
+def test_info_into_a_pipe_closed_early_ends_quietly(tmp_path, test_fmus):
+    # `orchestrator info X | head -1`: the reader closes the pipe; no BrokenPipeError
+    # traceback, the exit status of a process ended by SIGPIPE.
+    ssp = integrator_chain(tmp_path, test_fmus)
+    info = subprocess.Popen([sys.executable, "-m", "orchestrator", "info", str(ssp)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    info.stdout.close()  # before it writes
+    err = info.stderr.read().decode()
+    assert info.wait(timeout=120) == 128 + signal.SIGPIPE, err
+    assert err == ""
 
 
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
