@@ -262,28 +262,38 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
     value = float(pv_value)
     to_unit = to_unit or variable_unit(var)
     if unit and unit != to_unit and not suppress:
-        u_from = flat.unit(unit, comp, pset.units)
-        if not to_unit:
-            # Nothing to convert to: a defined unit that scales (N.mm) is refused, else
-            # 200 N.mm would silently pass for 200 N.m; one of factor 1 and offset 0, or a
-            # name no <Units> defines (unit="1", as other tools write it), is taken as is.
-            if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
-                raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} "
-                                 f"x value + {u_from.offset:.12g}), but the variable declares "
-                                 "no unit to convert it to: give the value in the FMU's own "
-                                 "unit without a unit attribute, or declare the unit on the "
-                                 "component's connector")
-            return value
-        u_to = flat.unit(to_unit, comp, pset.units)
-        missing = [n for n, u in ((unit, u_from), (to_unit, u_to)) if u is None]
-        if missing:
-            raise ValueError(f"unit {missing[0]!r} is not defined (neither in the parameter "
-                             f"set, the SSD <Units> nor the FMU's UnitDefinitions)")
         try:
-            a, b = conversion(u_from, u_to)
+            return _converted(flat, comp, value, unit, to_unit, pset)
         except UnitError as exc:
-            raise ValueError(f"incompatible units: {exc}") from None
-        value = a * value + b
+            raise ValueError(str(exc)) from None
+    return value
+
+
+def _converted(flat: Flat, comp, value: float, unit: str, to_unit: str | None,
+               pset: ParameterSet) -> float:
+    """``value`` in ``unit`` converted to ``to_unit`` (see :func:`_convert`)."""
+    u_from = flat.unit(unit, comp, pset.units)
+    if not to_unit:
+        # Nothing to convert to: a defined unit that scales (N.mm) is refused, else
+        # 200 N.mm would silently pass for 200 N.m; one of factor 1 and offset 0, or a
+        # name no <Units> defines (unit="1", as other tools write it), is taken as is.
+        if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
+            raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} "
+                             f"x value + {u_from.offset:.12g}), but the variable declares "
+                             "no unit to convert it to: give the value in the FMU's own "
+                             "unit without a unit attribute, or declare the unit on the "
+                             "component's connector")
+        return value
+    u_to = flat.unit(to_unit, comp, pset.units)
+    missing = [n for n, u in ((unit, u_from), (to_unit, u_to)) if u is None]
+    if missing:
+        raise ValueError(f"unit {missing[0]!r} is not defined (neither in the parameter "
+                         f"set, the SSD <Units> nor the FMU's UnitDefinitions)")
+    try:
+        a, b = conversion(u_from, u_to)
+    except UnitError as exc:
+        raise ValueError(f"incompatible units: {exc}") from None
+    value = a * value + b
     return value
 
 

@@ -31,12 +31,28 @@ class Unit:
         Exponents of ``kg m s A K mol cd rad``, in that order.
     factor, offset : float
         ``SI value = factor * value + offset``.
+    base : bool
+        False for an FMU unit defined without a ``BaseUnit`` (FMI 2.0 allows it): a name
+        only, whose relation to any other unit is unknown.
     """
 
     name: str
     exponents: tuple[int, int, int, int, int, int, int, int] = (0,) * 8
     factor: float = 1.0
     offset: float = 0.0
+    base: bool = True
+
+    def same_as(self, other: Unit) -> bool:
+        """The same quantity and scale as ``other`` (the names may differ)."""
+        return (self.exponents, self.factor, self.offset) == \
+            (other.exponents, other.factor, other.offset)
+
+    def describe(self) -> str:
+        """``SI value = 1 x value + 273.15 (K)``; ``no BaseUnit`` for a name only."""
+        if not self.base:
+            return "no BaseUnit"
+        return (f"SI value = {self.factor:.12g} x value + {self.offset:.12g} "
+                f"({self.dimension()})")
 
     def dimension(self) -> str:
         """The exponents as text, e.g. ``kg.m.s-2``; ``1`` for a dimensionless unit."""
@@ -98,8 +114,15 @@ def conversion(source: Unit, target: Unit) -> tuple[float, float]:
     Raises
     ------
     UnitError
-        If the base-unit exponents differ (e.g. ``m`` and ``s``).
+        If the base-unit exponents differ (e.g. ``m`` and ``s``), or one of two differently
+        named units has no ``BaseUnit`` (``mm`` defined by name only is not known to be
+        1e-3 ``m``).
     """
+    if not (source.base and target.base) and source.name != target.name:
+        bare = source if not source.base else target
+        raise UnitError(f"unit {bare.name!r} is defined without a BaseUnit, so how "
+                        f"{source.name!r} converts to {target.name!r} is unknown (define "
+                        "both in the SSD <Units>)")
     if source.exponents != target.exponents:
         raise UnitError(f"unit {source.name!r} ({source.dimension()}) cannot be converted to "
                         f"{target.name!r} ({target.dimension()})")

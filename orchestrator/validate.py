@@ -22,7 +22,9 @@ connector's unit, out of an output to it; ``suppressUnitConversion`` acts on the
 connection only, not on this). A unit name
 is looked up in the SSD ``Units``, then in the FMU's ``UnitDefinitions``; two
 different names that cannot be looked up are a problem, as are units whose base-unit
-exponents differ.
+exponents differ, a name that two of these define differently, and a conversion from or
+to a name an FMU defines without a ``BaseUnit`` (FMI 2.0 allows it: it says nothing
+about SI).
 
 Chains that start at a system connector not fed by any FMU output (e.g. a top-level
 ``parameter`` connector) carry no signal at run time; they only route parameter values
@@ -221,11 +223,26 @@ class Flat:
 
     def unit(self, name: str, component: FlatComponent | None = None,
              extra: dict[str, Unit] | None = None) -> Unit | None:
-        """Look a unit name up: ``extra`` (e.g. SSV units), the SSD units, the FMU's."""
-        for table in (extra or {}, self.doc.units, component.units if component else {}):
-            if name in table:
-                return table[name]
-        return None
+        """Look a unit name up: ``extra`` (e.g. SSV units), the SSD units, the FMU's.
+
+        Raises
+        ------
+        UnitError
+            When two of them define the name differently (one name for two units: which
+            one the value is in is unknown). An FMU unit without a ``BaseUnit`` conflicts
+            with nothing: the others tell what it is.
+        """
+        tables = ((extra or {}, "the parameter set"), (self.doc.units, "the SSD <Units>"),
+                  (component.units if component else {},
+                   f"the UnitDefinitions of {component.name}'s FMU" if component else ""))
+        found = [(table[name], where) for table, where in tables if name in table]
+        if not found:
+            return None
+        known = [(u, where) for u, where in found if u.base]
+        for u, where in known[1:]:
+            if not u.same_as(known[0][0]):
+                raise UnitError(_two_definitions(name, known[0], (u, where)))
+        return known[0][0] if known else found[0][0]
 
     def variable(self, key: Key) -> tuple[FlatComponent, ModelVariable] | None:
         """The FMU variable of a component key, None if unknown or unusable."""
@@ -304,9 +321,11 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
     comp.variables = {v.name: v for v in md.modelVariables}
     for u in md.unitDefinitions:
         b = u.baseUnit
-        attrs = {} if b is None else {k: str(getattr(b, k)) for k in
-                                      ("kg", "m", "s", "A", "K", "mol", "cd", "rad",
-                                       "factor", "offset")}
+        if b is None:  # a name only (FMI 2.0, 2.2.2): it converts to nothing else
+            comp.units[u.name] = Unit(u.name, base=False)
+            continue
+        attrs = {k: str(getattr(b, k)) for k in
+                 ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")}
         try:
             comp.units[u.name] = unit_from_attributes(u.name, attrs)
         except UnitError as exc:
@@ -628,13 +647,33 @@ def _endpoint_unit(flat: Flat, key: Key, connector: ConnectorDef | None) -> str 
     return variable_unit(found[1]) if found else None
 
 
+def _two_definitions(name: str, first: tuple[Unit, str], second: tuple[Unit, str]) -> str:
+    return (f"unit {name!r} is defined twice, differently: {first[0].describe()} in "
+            f"{first[1]}, {second[0].describe()} in {second[1]}")
+
+
+def _hop_unit(flat: Flat, name: str, comps: list[FlatComponent | None]) -> Unit | None:
+    """The definition of unit ``name`` on a hop between ``comps`` (the SSD's, else the
+    FMUs'); UnitError when they define it differently."""
+    found = [(u, c) for u, c in ((flat.unit(name, c), c) for c in comps + [None]) if u]
+    known = [(u, c) for u, c in found if u.base]
+    for u, c in known[1:]:
+        if not u.same_as(known[0][0]):
+            where = [f"the UnitDefinitions of {x.name}'s FMU" if x is not None
+                     else "the SSD <Units>" for x in (known[0][1], c)]
+            raise UnitError(_two_definitions(name, (known[0][0], where[0]), (u, where[1])))
+    return known[0][0] if known else (found[0][0] if found else None)
+
+
 def _unit_map(flat: Flat, unit: str, to_unit: str, keys: Sequence[Key],
               ) -> tuple[tuple[float, float], str | None]:
     """Affine conversion ``unit -> to_unit`` (names looked up in the SSD and in the FMUs
     of the component ``keys``), and a problem text or None."""
     comps = [flat.components.get(k[1]) for k in keys if k[0] == "c"]
-    u_from = next((u for u in (flat.unit(unit, c) for c in comps + [None]) if u), None)
-    u_to = next((u for u in (flat.unit(to_unit, c) for c in comps + [None]) if u), None)
+    try:
+        u_from, u_to = _hop_unit(flat, unit, comps), _hop_unit(flat, to_unit, comps)
+    except UnitError as exc:
+        return (1.0, 0.0), str(exc)
     missing = [n for n, u in ((unit, u_from), (to_unit, u_to)) if u is None]
     if missing:
         return (1.0, 0.0), (f"unit {missing[0]!r} is not defined (neither in the SSD "

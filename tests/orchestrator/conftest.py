@@ -83,7 +83,8 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
                             units: dict[str, str] | None = None,
                             remove_cosimulation: bool = False,
                             default_experiment: dict[str, str] | None = None,
-                            cosimulation: dict[str, str] | None = None) -> None:
+                            cosimulation: dict[str, str] | None = None,
+                            base_units: dict[str, dict[str, str]] | None = None) -> None:
     """Rewrite ``modelDescription.xml`` inside an FMU, in place.
 
     Parameters
@@ -97,7 +98,8 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
         dependency). Outputs not named keep pythonfmu's entry (no attribute: depends on all).
     units : dict of str to str, optional
         Real variable name -> unit name; adds ``unit=`` and the ``UnitDefinitions``
-        (units without base-unit exponents: the FMU side only names them).
+        (units without base-unit exponents: the FMU side only names them, unless
+        ``base_units`` gives them).
     remove_cosimulation : bool
         Drop the ``<CoSimulation>`` element (an FMU that offers no co-simulation).
     default_experiment : dict of str to str, optional
@@ -106,6 +108,9 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
     cosimulation : dict of str to str, optional
         Attributes to set on ``<CoSimulation>``, e.g.
         ``{"canHandleVariableCommunicationStepSize": "false"}``.
+    base_units : dict of str to dict, optional
+        Unit name -> attributes of its ``<BaseUnit>`` in ``UnitDefinitions``, e.g.
+        ``{"degC": {"K": "1", "offset": "273.15"}}``.
 
     Raises
     ------
@@ -139,7 +144,9 @@ def patch_model_description(fmu: Path, dependencies: dict[str, list[str]] | None
         for name, unit in units.items():
             variables[index[name] - 1].find("Real").set("unit", unit)
             if unit not in known:
-                etree.SubElement(unit_defs, "Unit", name=unit)
+                u = etree.SubElement(unit_defs, "Unit", name=unit)
+                if unit in (base_units or {}):
+                    etree.SubElement(u, "BaseUnit", base_units[unit])
                 known.add(unit)
     if default_experiment is not None:
         old = root.find("DefaultExperiment")

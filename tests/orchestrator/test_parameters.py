@@ -163,6 +163,28 @@ def test_ssv_units_and_suppressed_conversion(make_package, gain_in_m):
         {"g": {"k": 500.0}}
 
 
+def test_a_parameter_set_unit_defined_otherwise_than_the_ssds_is_a_problem(make_package,
+                                                                           gain_in_m):
+    # The .ssv's "m" is 2 SI metres, the SSD's 1: 250 mm in m is then 0.125 or 0.25 (the
+    # .ssv's used to win, silently). The same definition twice is one unit.
+    def value_of(m_factor):
+        ssv = w.parameter_set(real("k", 250.0, unit="mm"), root=True, unit_defs=w.units(
+            ("mm", {"m": 1, "factor": 0.001}), ("m", {"m": 1, "factor": m_factor})))
+        text = w.ssd(w.system("root", [w.component("g", R + "GainM.fmu", params=w.bindings(
+            w.binding(source="p.ssv")))]), unit_defs=UNITS)
+        extra = {R + "GainM.fmu": gain_in_m, "p.ssv": ssv}
+        try:
+            return params_of(make_package, text, extra=extra)["g"]["k"]
+        except SystemStructureError as exc:
+            return exc.problems
+
+    assert value_of(1.0) == pytest.approx(0.25)
+    [problem] = value_of(2.0)
+    assert problem.endswith("unit 'm' is defined twice, differently: SI value = 2 x value "
+                            "+ 0 (m) in the parameter set, SI value = 1 x value + 0 (m) in "
+                            "the SSD <Units>"), problem
+
+
 def test_system_connector_parameter_reaches_connected_fmu_variables(make_package):
     text = w.ssd(w.system("root", [
         w.component("g", R + "Gain.fmu", w.connector("k", "parameter")),

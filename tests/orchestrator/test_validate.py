@@ -290,6 +290,65 @@ def test_incompatible_and_undefined_units(make_package):
     ]
 
 
+def _gain_fmu(patch_md, test_fmus, tmp_path, name, units, base_units=None):
+    fmu = tmp_path / f"{name}.fmu"
+    shutil.copy(test_fmus["Gain"], fmu)
+    patch_md(fmu, units=units, base_units=base_units)
+    return fmu
+
+
+def test_fmu_units_defined_by_name_only_convert_to_nothing(patch_md, make_package,
+                                                            test_fmus, tmp_path):
+    # FMI 2.0 allows <Unit name="mm"/> without a BaseUnit: nothing says it is 1e-3 m, so
+    # a.y in "m" into b.u in "mm" is a problem (it passed as 1 m = 1 mm); the same name
+    # at both ends needs no conversion, and the SSD <Units> may define both.
+    a = _gain_fmu(patch_md, test_fmus, tmp_path, "GainM", {"y": "m", "u": "m"})
+    b = _gain_fmu(patch_md, test_fmus, tmp_path, "GainMM", {"y": "mm", "u": "mm"})
+    files = {R + "GainM.fmu": a, R + "GainMM.fmu": b}
+    comps = [w.component("a", R + "GainM.fmu", w.connector("y", "output")),
+             w.component("b", R + "GainMM.fmu", w.connector("u", "input")),
+             w.component("c", R + "GainMM.fmu", w.connector("u", "input"),
+                         w.connector("y", "output"))]
+    conns = [w.connection("a.y", "b.u"), w.connection("c.y", "b.u")]
+    text = w.ssd(w.system("root", comps[:2], conns[:1]))
+    [problem] = problems_of(make_package, text, extra=files)
+    assert problem == (at(text, 'endElement="b"', "Connection") + ": a.y -> b.u: "
+                       "incompatible units: unit 'm' is defined without a BaseUnit, so how "
+                       "'m' converts to 'mm' is unknown (define both in the SSD <Units>)")
+    same = w.ssd(w.system("root", comps[1:], [w.connection("c.y", "b.u")]))
+    [c] = load(make_package({"SystemStructure.ssd": same, **files})).connections
+    assert (c.factor, c.offset) == (1.0, 0.0)
+    text = w.ssd(w.system("root", comps[:2], conns[:1]), unit_defs=UNITS)
+    [c] = load(make_package({"SystemStructure.ssd": text, **files})).connections
+    assert c.factor == pytest.approx(1e3)
+
+
+def test_one_unit_name_defined_differently_by_the_ssd_and_an_fmu(patch_md, make_package,
+                                                                 test_fmus, tmp_path):
+    # The FMU's degC has its offset, the SSD's forgot it: which one a value in degC is in
+    # is unknown (it used to be the SSD's, silently: 20 degC arrived as 20 K).
+    fmu = _gain_fmu(patch_md, test_fmus, tmp_path, "GainC", {"y": "degC", "u": "K"},
+                    {"degC": {"K": "1", "offset": "273.15"}, "K": {"K": "1"}})
+    units = w.units(("degC", {"K": 1}), ("K", {"K": 1}))
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainC.fmu", w.connector("y", "output")),
+        w.component("b", R + "GainC.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u")]), unit_defs=units)
+    [problem] = problems_of(make_package, text, extra={R + "GainC.fmu": fmu})
+    assert problem == (at(text, 'endElement="b"', "Connection") + ": a.y -> b.u: unit "
+                       "'degC' is defined twice, differently: SI value = 1 x value + 0 (K) "
+                       "in the SSD <Units>, SI value = 1 x value + 273.15 (K) in the "
+                       "UnitDefinitions of a's FMU")
+    # The same definitions in both are one unit: 20 degC arrives as 293.15 K.
+    units = w.units(("degC", {"K": 1, "offset": 273.15}), ("K", {"K": 1}))
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainC.fmu", w.connector("y", "output")),
+        w.component("b", R + "GainC.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u")]), unit_defs=units)
+    [c] = load(make_package({"SystemStructure.ssd": text, R + "GainC.fmu": fmu})).connections
+    assert (c.factor, c.offset) == pytest.approx((1.0, 273.15))
+
+
 def test_every_problem_is_reported_together(make_package):
     text = w.ssd(w.system("root", [
         w.component("missing", R + "Missing.fmu"), gain("a"), gain("b"), integrator("i")], [
