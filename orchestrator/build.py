@@ -28,6 +28,7 @@ import ctypes
 import hashlib
 import itertools
 import shutil
+import sys
 import tempfile
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -340,8 +341,14 @@ class FmuSlave:
         ------
         SimulationError
             The library cannot be loaded or ``fmi2Instantiate`` returns NULL; the
-            message names the component and holds the FMU's log.
+            message names the component and holds the FMU's log. Also, before loading,
+            for a Python FMU that would run modules of another (:func:`python_module_clash`).
         """
+        clash = python_module_clash(Path(unzip_dir))
+        if clash is not None:
+            raise SimulationError(f"component {name!r}: {model.source}: {clash}",
+                                  component=name)
+        _LOADED_FROM[Path(unzip_dir).resolve()] = str(model.source)
         messages: deque[str] = deque(maxlen=MAX_LOG_MESSAGES)
         key = next(_LOG_KEYS)
         _LOG_LISTS[key] = messages
@@ -468,6 +475,79 @@ class FmuSlave:
             self.fmu.freeInstance()
         finally:
             _LOG_LISTS.pop(self._log_key, None)
+
+
+#: Python sources of a pythonfmu FMU's folder, ``[(module name, path)]``, by folder.
+_PYTHON_SOURCES: dict[Path, list[tuple[str, Path]]] = {}
+#: Extracted FMU folder -> the FMU file it came from, as FmuSlave.create saw it.
+_LOADED_FROM: dict[Path, str] = {}
+#: (an FMU's source file, a loaded module's file) found to be the same code.
+_SAME_SOURCE: set[tuple[Path, str]] = set()
+#: SHA-256 of a source file by path, size and modification time.
+_SOURCE_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def _source_digest(path: str | Path) -> str | None:
+    try:
+        st = Path(path).stat()
+        key = (str(path), st.st_size, st.st_mtime_ns)
+        if key not in _SOURCE_DIGESTS:
+            _SOURCE_DIGESTS[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        return _SOURCE_DIGESTS[key]
+    except OSError:
+        return None
+
+
+def _python_sources(unzip_dir: Path) -> list[tuple[str, Path]]:
+    """The modules a pythonfmu FMU brings in ``resources/`` (its slave module and its
+    packages, not pythonfmu's own), with their source files; [] for another FMU."""
+    folder = unzip_dir.resolve()
+    if folder not in _PYTHON_SOURCES:
+        resources = folder / "resources"
+        found = []
+        if (resources / "slavemodule.txt").is_file():
+            for path in sorted(resources.rglob("*.py")):
+                parts = list(path.relative_to(resources).with_suffix("").parts)
+                if "__pycache__" in parts or parts[0] == "pythonfmu":
+                    continue
+                if parts[-1] == "__init__":
+                    parts.pop()
+                if parts and all(p.isidentifier() for p in parts):
+                    found.append((".".join(parts), path))
+        _PYTHON_SOURCES[folder] = found
+    return _PYTHON_SOURCES[folder]
+
+
+def python_module_clash(unzip_dir: Path) -> str | None:
+    """Why a pythonfmu FMU would not run its own code in this process, else None.
+
+    pythonfmu imports an FMU's modules (``resources/<slave module>.py`` and the packages
+    beside it) into the host's interpreter, where they stay in ``sys.modules``: a module
+    of that name imported before, by another FMU or by the host, is the one the FMU
+    gets. When its source differs from the FMU's own (two FMUs with the same slave
+    module name, two builds of one package), the FMU would silently run the other's
+    code. pythonfmu's own package is left out: FMUs built with different pythonfmu
+    versions share the first one's, as pythonfmu does by design.
+    """
+    for module_name, path in _python_sources(unzip_dir):
+        loaded = getattr(sys.modules.get(module_name), "__file__", None)
+        if not loaded or not loaded.endswith(".py") or (path, loaded) in _SAME_SOURCE:
+            continue
+        theirs = _source_digest(loaded)
+        if Path(loaded).resolve() == path or theirs is None or theirs == _source_digest(path):
+            _SAME_SOURCE.add((path, loaded))  # both extracted once per process: unchanged
+        else:
+            rel = path.relative_to(unzip_dir.resolve() / "resources").as_posix()
+            source = next((f"{fmu} (extracted in {folder})"
+                           for folder, fmu in _LOADED_FROM.items()
+                           if Path(loaded).resolve().is_relative_to(folder)), loaded)
+            return (f"its Python module {module_name} (resources/{rel}) differs from the "
+                    f"module of that name this process imported before, from {source}: "
+                    "Python FMUs share their modules through sys.modules, so this FMU "
+                    "would run that code instead of its own (run the component in another "
+                    "process, --place COMPONENT=1 with --jobs 2, or rename the module in "
+                    "one of the FMUs; two builds of one FMU cannot share a process)")
+    return None
 
 
 #: FMU content digest -> its extracted folder, for the life of the process.

@@ -5,13 +5,14 @@ from __future__ import annotations
 import math
 import shutil
 import warnings
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import sspwriter as w
 
-from orchestrator import build
+from orchestrator import build, parallel
 from orchestrator.errors import SimulationError, SspWarning, SystemStructureError
 from orchestrator.record import read_csv
 from orchestrator.run import ExperimentError, run
@@ -407,3 +408,35 @@ def test_release_gil_path_gives_the_same_result(tmp_path, test_fmus):
     kept = run(ssp, step_size=0.1, algorithm="gauss-seidel")
     released = run(ssp, step_size=0.1, algorithm="gauss-seidel", release_gil=True)
     assert released.tolist() == kept.tolist()
+
+
+def test_a_python_fmu_whose_module_another_fmu_brought_is_refused(tmp_path, test_fmus):
+    # Gain100 is Gain with y = 100 k u under the same slave module name, orch_gain:
+    # pythonfmu imports each FMU's modules into the host's interpreter, so in one process
+    # Gain100 silently ran Gain's code (y = 2, not 200). It is refused before it is
+    # loaded, naming both FMUs; in another process it runs its own code.
+    gain100 = tmp_path / "Gain100.fmu"
+    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(gain100, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "resources/orch_gain.py":
+                data = data.replace(b"self.k * self.u", b"100.0 * self.k * self.u")
+                assert b"100.0" in data
+            dst.writestr(item, data)
+    comps = [("src", "Source", [OUT], [("b", "Real", 2.0)]),
+             ("g1", "Gain", [IN, OUT], []), ("g100", "Gain100", [IN, OUT], [])]
+    ssp = package(tmp_path, {**test_fmus, "Gain100": gain100}, comps,
+                  [("src.y", "g1.u"), ("src.y", "g100.u")])
+    with pytest.raises(SimulationError) as err:
+        run(ssp, step_size=0.1)
+    text = str(err.value)
+    assert text.startswith("component 'g100': ") and "Gain100.fmu: its Python module " \
+        "orch_gain (resources/orch_gain.py) differs from the module of that name this " \
+        "process imported before, from " in text, text
+    assert "Gain.fmu (extracted in " in text and "--place" in text
+    assert build.live_instance_count() == 0
+    try:
+        result = run(ssp, step_size=0.1, jobs=2, placement={"g100": 1})
+    finally:
+        parallel.close_idle_pools()  # its worker holds Gain100's module now
+    assert result["g1.y"][-1] == 2.0 and result["g100.y"][-1] == 200.0
