@@ -208,6 +208,27 @@ def read_model_info(fmu: str | Path) -> ModelInfo:
     )
 
 
+def missing_binary(fmu: str | Path, model: ModelInfo) -> str | None:
+    """Why the FMU (a ``.fmu`` file or folder) cannot run on this platform: it has no
+    ``binaries/<platform>/<modelIdentifier><ext>`` (FMI 2.0, 2.3), else None."""
+    import zipfile
+
+    from fmpy import platform, sharedLibraryExtension
+
+    wanted = f"binaries/{platform}/{model.model_identifier}{sharedLibraryExtension}"
+    fmu = Path(fmu)
+    try:
+        if fmu.is_dir():
+            present = (fmu / wanted).is_file()
+        else:
+            with zipfile.ZipFile(fmu) as archive:
+                present = wanted in set(archive.namelist())
+    except (OSError, zipfile.BadZipFile) as exc:
+        return f"{fmu.name}: cannot look for its binary ({exc})"
+    return None if present else (f"{fmu.name} has no binary for this platform ({wanted}): "
+                                 "it cannot run here")
+
+
 def extract_fmu(fmu: str | Path, directory: str | Path) -> Path:
     """Extract an FMU archive into ``directory`` (a folder FMU is returned as is).
 

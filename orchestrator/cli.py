@@ -188,9 +188,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     validate = commands.add_parser(
         "validate", help="check a package without instantiating any FMU",
-        description="Check schema, structure, FMUs, parameters, units and algebraic "
-                    "loops; report every problem together. Unconnected inputs are "
-                    "listed as warnings (they keep their start values).")
+        description="Check schema, structure, FMUs, parameters, units, algebraic "
+                    "loops and the DefaultExperiment; report every problem together. "
+                    "Unconnected inputs are listed as warnings (they keep their start "
+                    "values), and so are FMUs without a binary for this platform.")
     package_args(validate)
     validate.add_argument("--loop", choices=("error", "iterate"), default="error",
                           help="treat algebraic loops as errors (default) or accept them "
@@ -320,15 +321,21 @@ def stop_on_signals():
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from orchestrator.build import read_model_info
+    from orchestrator.build import missing_binary, read_model_info
     from orchestrator.loader import load
     from orchestrator.master import Master
-    from orchestrator.run import _Described
+    from orchestrator.run import _Described, resolve_experiment
 
     config = load(args.file, args.ssd, **overrides(args))
     try:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
+        resolve_experiment(config, models=models, required=False)  # what a run would take
         master = Master(config, _Described(models), loop=args.loop)
+        for name, c in config.components.items():
+            missing = missing_binary(c.fmu, models[name])
+            if missing:
+                print(f"orchestrator validate: warning: component {name!r}: {missing}",
+                      file=sys.stderr)
         for ref in master.unconnected_inputs():
             bound = config.components[ref.component].parameters
             if ref.variable in bound:  # a start value chosen on purpose

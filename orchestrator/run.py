@@ -48,7 +48,7 @@ MAX_STEPS = 10 ** 10
 
 def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                        stop_time: float | None = None, step_size: float | None = None,
-                       models: Mapping[str, ModelInfo] | None = None
+                       models: Mapping[str, ModelInfo] | None = None, required: bool = True
                        ) -> tuple[float, float, float, int]:
     """Apply the experiment rule of the module docstring.
 
@@ -59,6 +59,10 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
         Overrides, in s.
     models : mapping of str to ModelInfo, optional
         For the FMUs' DefaultExperiment step sizes when the config has none.
+    required : bool
+        False: a stop time or step size that nothing gives is no error (``validate``: a
+        run gives them); it comes back as None, with 0 steps, and the values there are
+        are checked all the same.
 
     Returns
     -------
@@ -73,7 +77,7 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     where = config.source or config.name
     t0 = start_time if start_time is not None else (config.experiment.start_time or 0.0)
     stop = stop_time if stop_time is not None else config.experiment.stop_time
-    if stop is None:
+    if stop is None and required:
         raise ExperimentError(f"{where}: no stop time: the SSD has no DefaultExperiment "
                               "stopTime; give one (--stop-time T, in s)")
     h = step_size if step_size is not None else config.experiment.step_size
@@ -82,15 +86,19 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                  if m.default_step_size is not None and math.isfinite(m.default_step_size)
                  and m.default_step_size > 0.0]
         h = min(steps) if steps else None
-    if h is None:
+    if h is None and required:
         raise ExperimentError(f"{where}: no step size: neither the SSD nor any FMU "
                               "DefaultExperiment gives one; give one (--step-size H, in s)")
-    if not h > 0.0 or not math.isfinite(h):
+    if h is not None and (not h > 0.0 or not math.isfinite(h)):
         raise ExperimentError(f"{where}: step size must be a positive number of s, got {h}")
     for label, value in (("start", t0), ("stop", stop)):
-        if not math.isfinite(value):
+        if value is not None and not math.isfinite(value):
             raise ExperimentError(f"{where}: {label} time must be a finite number of s, "
                                   f"got {value}")
+    if stop is None or h is None:
+        if stop is not None and stop < t0:
+            raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
+        return float(t0), stop, h, 0  # type: ignore[return-value]  (required=False)
     if stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
     steps = (stop - t0) / h

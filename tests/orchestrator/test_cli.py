@@ -161,6 +161,40 @@ def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
         in captured.err
 
 
+def test_validate_checks_the_experiment_and_the_binaries_a_run_needs(tmp_path, test_fmus,
+                                                                     capsys):
+    # What would make `run` fail without running anything: the package's own experiment,
+    # and an FMU with no binary for this platform (a warning: it may run elsewhere). A
+    # package without a stop time is valid: a run gives it (--stop-time).
+    import fmpy
+
+    def validate(files):
+        code = main(["validate", str(w.write_ssp(tmp_path / "v.ssp", files))])
+        return code, capsys.readouterr().err
+
+    system = w.system("top", [w.component("g", "resources/Gain.fmu",
+                                          w.connector("u", "input"),
+                                          w.connector("y", "output"))])
+    fmu = {"resources/Gain.fmu": test_fmus["Gain"]}
+    code, err = validate({"SystemStructure.ssd": w.ssd(system, start=5.0, stop=1.0), **fmu})
+    assert code == 1 and "stop time 1.0 s is before start time 5.0 s" in err, err
+    code, err = validate({"SystemStructure.ssd": w.ssd(system, stop=1.0, step_annotation=0),
+                          **fmu})
+    assert code == 1 and "step size must be a positive number of s, got 0.0" in err, err
+    assert validate({"SystemStructure.ssd": w.ssd(system), **fmu})[0] == 0
+    bare = tmp_path / "Gain.fmu"
+    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(bare, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith(f"binaries/{fmpy.platform}/"):
+                dst.writestr(item, src.read(item))
+    code, err = validate({"SystemStructure.ssd": w.ssd(system, stop=1.0),
+                          "resources/Gain.fmu": bare})
+    assert code == 0, err
+    assert (f"orchestrator validate: warning: component 'g': Gain.fmu has no binary for this "
+            f"platform (binaries/{fmpy.platform}/Gain{fmpy.sharedLibraryExtension}): it "
+            "cannot run here") in err
+
+
 @pytest.mark.parametrize("command", ["run", "validate", "info"])
 def test_an_ignored_binding_is_one_warning_line(tmp_path, test_fmus, capsys, command):
     comps = [("g", "Gain", [IN, OUT], [("k", "Real", 2.0), ("gian", "Real", 3.0)])]
