@@ -412,6 +412,8 @@ class Master:
             if a is None or b is None:
                 continue
             where = f"connection {connection.start} -> {connection.end}"
+            if connection.location is not None:
+                where = f"{connection.location}: {where}"
             if a.type != b.type:
                 problems.append(f"{where}: type mismatch {a.type} -> {b.type}")
             elif a.type not in TYPES:

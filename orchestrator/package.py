@@ -112,8 +112,14 @@ class Package:
                                "SSD files)")
         if name not in self.ssd_files:
             have = ", ".join(self.ssd_files) if self.ssd_files else "none"
+            deeper = sorted(p.relative_to(self.root).as_posix()
+                            for p in self.root.glob("*/*.ssd"))[:3] \
+                if not self.ssd_files else []
+            hint = (f"; the package root must hold them, and {', '.join(deeper)} lie in a "
+                    "folder below it (zip the folder's content, not the folder)"
+                    if deeper else "")
             raise PackageError(f"{self.source}: no SSD file {name!r} at the package root "
-                               f"(SSD files found: {have})")
+                               f"(SSD files found: {have}){hint}")
         return self.root / name
 
     def missing_hint(self, uri: str, base: Path | None = None) -> str:
@@ -163,14 +169,31 @@ class Package:
         if parts.netloc not in ("", "localhost"):
             raise ValueError(f"source {uri!r} names a remote host {parts.netloc!r}")
         path = unquote(parts.path)
+        if not path and parts.fragment:
+            raise ValueError(f"source {uri!r} refers to an element of this document by "
+                             "its id, which is not supported: give the file of the "
+                             "component")
         if not path:
             raise ValueError(f"source {uri!r} is empty")
+        if parts.query or parts.fragment:
+            raise ValueError(f"source {uri!r} has a query or fragment ('?...', '#...'), "
+                             "which is not supported: give the file alone")
         start = self.root if base is None else base
         target = Path(path) if os.path.isabs(path) else start / path
         resolved = target.resolve()
         if not resolved.is_relative_to(self.root):
             raise ValueError(f"source {uri!r} escapes the package (resolves outside it)")
         return resolved
+
+
+def _zip_signature(path: Path) -> bool:
+    """The file starts as a zip archive does (a local file header), so it is one whose
+    end (the central directory) is missing or damaged."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(4) == b"PK\x03\x04"
+    except OSError:
+        return False
 
 
 def open_package(path: str | os.PathLike, workdir: str | os.PathLike | None = None,
@@ -212,7 +235,9 @@ def open_package(path: str | os.PathLike, workdir: str | os.PathLike | None = No
     if not src.is_file():  # a FIFO or a device would block or never end
         raise PackageError(f"{path}: not an SSP package (not a regular file or folder)")
     if not zipfile.is_zipfile(src):
-        raise PackageError(f"{path}: not an SSP package (neither a zip archive nor a folder)")
+        what = "a zip archive that is cut short or damaged" if _zip_signature(src) \
+            else "neither a zip archive nor a folder"
+        raise PackageError(f"{path}: not an SSP package ({what})")
     tmp = None
     if workdir is None:
         tmp = tempfile.TemporaryDirectory(prefix="ssp_")

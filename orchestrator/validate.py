@@ -858,11 +858,15 @@ def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
     names = {**{v: n for n, v in dst.items()}, **{v: n for n, v in src.items()}}
     for m, where in maps:
         known = set(src) | set(dst) if m.kind == "Enumeration" else set(names)
-        for key in m.entries:
-            if key not in known:
-                flat.problem(where, f"{end_name}: MapEntry source {key!r} is no item of "
-                                    f"{src_type.name} or {dst_type.name}")
-                return None
+        unknown = [key for key in m.entries if key not in known]
+        if unknown:
+            types = src_type.name if src_type.name == dst_type.name else \
+                f"{src_type.name} or {dst_type.name}"
+            listed = ", ".join(map(repr, unknown))
+            flat.problem(where, f"{end_name}: MapEntry source{'s' * (len(unknown) > 1)} "
+                                f"{listed} {'are' if len(unknown) > 1 else 'is'} no item "
+                                f"of {types}")
+            return None
     table = {}
     for name, value in src.items():
         current = value

@@ -155,11 +155,11 @@ def test_maps_that_do_not_fit_are_named(tmp_path, test_fmus, c_fmu):
     with pytest.raises(SystemStructureError, match=r"t2\.i_in: item low of Mode \(value 1\) "
                                                    r"arrives as 5, which is no item of Mode"):
         run(ssp)
-    ssp = enum_package(tmp_path, test_fmus, w.value_map("Enumeration", [("hihg", "off")]))
-    text = (tmp_path / "e.ssp")
-    with pytest.raises(SystemStructureError, match=r"t2\.i_in: MapEntry source 'hihg' is no "
-                                                   r"item of Mode or Mode"):
-        run(text)
+    ssp = enum_package(tmp_path, test_fmus, w.value_map("Enumeration", [("hihg", "off"),
+                                                                        ("lwo", "off")]))
+    with pytest.raises(SystemStructureError, match=r"t2\.i_in: MapEntry sources 'hihg', "
+                                                   r"'lwo' are no item of Mode$"):
+        run(ssp)
     ssp = counter_to_typed(tmp_path, test_fmus, c_fmu, {"outer": [
         w.connection("c.count", "t.i_in", w.value_map("Enumeration", [("a", "b")]))]})
     with pytest.raises(SystemStructureError, match=r"t\.i_in: EnumerationMappingTransformation "

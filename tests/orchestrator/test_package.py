@@ -57,10 +57,28 @@ def test_missing_ssd_lists_the_available_ones(tmp_path):
         package.ssd_path()
 
 
+def test_ssd_files_in_a_folder_below_the_root_get_a_hint(tmp_path):
+    # Zipping the folder instead of its content puts every file one level down.
+    ssp = w.write_ssp(tmp_path / "a.ssp", {"coop/SystemStructure.ssd": SSD_TEXT,
+                                           "coop/b.ssd": SSD_TEXT})
+    with open_package(ssp) as package, pytest.raises(
+            PackageError, match=r"\(SSD files found: none\); the package root must hold them, "
+                                r"and coop/SystemStructure.ssd, coop/b.ssd lie in a folder "
+                                r"below it \(zip the folder's content, not the folder\)$"):
+        package.ssd_path()
+
+
 def test_not_a_package(tmp_path):
     bad = tmp_path / "bad.ssp"
     bad.write_text("not a zip")
-    with pytest.raises(PackageError, match=r"bad.ssp: not an SSP package"):
+    with pytest.raises(PackageError, match=r"bad.ssp: not an SSP package \(neither a zip "
+                                           r"archive nor a folder\)"):
+        open_package(bad)
+    # A download cut short: a zip without its end (the central directory).
+    ssp = w.write_ssp(tmp_path / "a.ssp", {"SystemStructure.ssd": SSD_TEXT})
+    bad.write_bytes(ssp.read_bytes()[:-30])
+    with pytest.raises(PackageError, match=r"bad.ssp: not an SSP package \(a zip archive "
+                                           r"that is cut short or damaged\)"):
         open_package(bad)
     with pytest.raises(PackageError, match=r"nothere.ssp: no such SSP file or folder"):
         open_package(tmp_path / "nothere.ssp")
@@ -103,6 +121,11 @@ def test_resolve_absolute_file_uri_inside_the_package(package):
     ("file://server/share/a.fmu", r"names a remote host 'server'"),
     ("C:/models/a.fmu", r"unsupported URI scheme 'c'"),
     ("ftp2://x/a.fmu", r"unsupported URI scheme 'ftp2'"),
+    ("#disturbance", r"source '#disturbance' refers to an element of this document by its "
+                     r"id, which is not supported"),
+    ("resources/my%20model.fmu?x=1", r"has a query or fragment \('\?\.\.\.', '#\.\.\.'\), "
+                                     r"which is not supported: give the file alone"),
+    ("resources/my%20model.fmu#part", r"has a query or fragment"),
 ])
 def test_resolve_refuses(package, uri, message):
     with pytest.raises(ValueError, match=message):
