@@ -23,11 +23,14 @@ vector), with a unit and a description. The base class then provides:
   ``fmi2Discard`` and an error message naming the input (one plain-float sum over all
   inputs per step; the culprit is searched only when it is not finite); so is a step whose
   :meth:`CoopSlave.advance` raises :class:`robotics.errors.RoboticsError`;
-* the FMI 2.0 call rules pythonfmu leaves to the slave (4.2.4): ``fmi2DoStep`` before
+* the FMI 2.0 call order pythonfmu leaves to the slave (4.2.4): ``fmi2DoStep`` before
   ``fmi2ExitInitializationMode`` or after ``fmi2Terminate`` is refused (``fmi2Discard``
-  and a message), and a fixed parameter set after initialization keeps its value (the
-  write is dropped and logged as an ``fmi2Warning`` naming it; tunable parameters are
-  taken, unless not finite);
+  and a message); ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``,
+  ``fmi2ExitInitializationMode`` and ``fmi2Terminate`` outside their states are ignored
+  and logged as errors (an exit without an enter, a second exit that would start the run
+  over, a terminate before initialization); a fixed parameter set after initialization
+  keeps its value (the write is dropped and logged as an ``fmi2Warning`` naming it;
+  tunable parameters are taken, unless not finite);
 * complete state save/restore (``fmi2GetFMUstate``/``fmi2SetFMUstate``): every
   parameter, input, output and every attribute declared with :meth:`CoopSlave.add_state`
   (integrators, random generators, memories) is deep-copied;
@@ -256,11 +259,12 @@ class CoopSlave(Fmi2Slave):
         self.start_time = 0.0
         self.initialized = False
         self.terminated = False
+        self._in_initialization = False
         self._dirty = True
         self._input_names: list[str] = []
         self._parameter_names: list[str] = []  # the Real ones
         self._output_deps: dict[str, tuple[str, ...]] = {}
-        self._state_names: list[str] = ["start_time", "initialized"]
+        self._state_names: list[str] = ["start_time", "initialized", "_in_initialization"]
         self._flat_names: set[str] = set()  # declared vectors: lists of immutable values
         self._scalars: dict[str, list[str]] = {}
         # Fast fmi2GetReal/fmi2SetReal (see get_real): value reference -> where it lives,
@@ -668,16 +672,47 @@ class CoopSlave(Fmi2Slave):
             self.evaluate()
             self._dirty = False
 
+    def fmi_state(self) -> str:
+        """The FMI 2.0 co-simulation state (4.2.4) the slave is in: ``instantiated``,
+        ``initializationMode``, ``stepComplete`` or ``terminated``."""
+        if self.terminated:
+            return "terminated"
+        if self.initialized:
+            return "stepComplete"
+        return "initializationMode" if self._in_initialization else "instantiated"
+
+    def _refused(self, call: str, allowed: str) -> bool:
+        """A call FMI 2.0 (4.2.4) does not allow in the current state is logged as an
+        error and ignored (pythonfmu cannot return fmi2Error; an exception would be
+        fmi2Fatal): True when refused."""
+        state = self.fmi_state()
+        if state == allowed:
+            return False
+        self.error(f"{self.modelName}: {call} in state {state} ignored (FMI 2.0, 4.2.4: only "
+                   f"in {allowed})")
+        return True
+
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
-        """Record the start time (fmi2SetupExperiment)."""
+        """Record the start time (fmi2SetupExperiment, before initialization only)."""
+        if self._refused("fmi2SetupExperiment", "instantiated"):
+            return
         self.start_time = float(start_time)
         self._dirty = True
 
+    def enter_initialization_mode(self):
+        """fmi2EnterInitializationMode: parameters and inputs may be set until the exit."""
+        if not self._refused("fmi2EnterInitializationMode", "instantiated"):
+            self._in_initialization = True
+
     def exit_initialization_mode(self):
-        """Check the parameters, then set the initial state (fmi2ExitInitializationMode)."""
+        """Check the parameters, then set the initial state (fmi2ExitInitializationMode,
+        once, after fmi2EnterInitializationMode: a second one would start the run over)."""
+        if self._refused("fmi2ExitInitializationMode", "initializationMode"):
+            return
         self.check_parameters()
         self.initialize()
         self.initialized = True
+        self._in_initialization = False
         self._set_guarded.clear()
         self._dirty = True
 
@@ -716,8 +751,9 @@ class CoopSlave(Fmi2Slave):
         return current_time + step_size
 
     def terminate(self):
-        """fmi2Terminate: no step may follow (FMI 2.0, 4.2.4)."""
-        self.terminated = True
+        """fmi2Terminate: no step may follow (FMI 2.0, 4.2.4: only after initialization)."""
+        if not self._refused("fmi2Terminate", "stepComplete"):
+            self.terminated = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """One communication step (fmi2DoStep): check inputs, :meth:`advance`, mark outputs.

@@ -496,3 +496,42 @@ def test_a_step_from_a_time_that_is_not_finite_is_refused(open_fmu, t):
         fmu.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=0.001)
     assert err.value.status == 2
     assert any(f"step from t = {t} s by 0.001 s refused" in text for _, text in fmu.messages)
+
+
+@pytest.mark.parametrize("model", ["Signals", "IRB6"])
+def test_calls_out_of_their_fmi_state_are_ignored_and_logged(open_fmu, model, traj_table):
+    # FMI 2.0, 4.2.4: an exit without an enter, a setup or a second exit after
+    # initialization (which used to start the run over: Signals' outputs jumped to the
+    # new start time), a terminate before initialization (which used to refuse every
+    # later step) are errors; pythonfmu cannot return fmi2Error, so each is logged and
+    # ignored, and the run goes on as if it had not been made.
+    start = _start(model, traj_table)
+    reference = open_fmu(model, "reference").init(start)
+    reference.step(H, 5)
+    fmu = open_fmu(model)
+    fmu.fmu.terminate()
+    fmu.fmu.exitInitializationMode()
+    fmu.init(start)
+    fmu.step(H, 2)
+    fmu.fmu.setupExperiment(startTime=100.0)
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    fmu.step(H, 3)
+    outputs = fmu.outputs()
+    assert fmu.get(*outputs) == reference.get(*outputs)
+    fmu.fmu.terminate()
+    fmu.fmu.terminate()
+    errors = [text for status, text in fmu.messages if status == 3]
+    assert errors == [
+        f"{model}: fmi2Terminate in state instantiated ignored (FMI 2.0, 4.2.4: only in "
+        "stepComplete)",
+        f"{model}: fmi2ExitInitializationMode in state instantiated ignored (FMI 2.0, "
+        "4.2.4: only in initializationMode)",
+        f"{model}: fmi2SetupExperiment in state stepComplete ignored (FMI 2.0, 4.2.4: only "
+        "in instantiated)",
+        f"{model}: fmi2EnterInitializationMode in state stepComplete ignored (FMI 2.0, "
+        "4.2.4: only in instantiated)",
+        f"{model}: fmi2ExitInitializationMode in state stepComplete ignored (FMI 2.0, "
+        "4.2.4: only in initializationMode)",
+        f"{model}: fmi2Terminate in state terminated ignored (FMI 2.0, 4.2.4: only in "
+        "stepComplete)"], fmu.messages
