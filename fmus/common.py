@@ -266,6 +266,7 @@ class CoopSlave(Fmi2Slave):
         self._output_deps: dict[str, tuple[str, ...]] = {}
         self._state_names: list[str] = ["start_time", "initialized", "_in_initialization"]
         self._flat_names: set[str] = set()  # declared vectors: lists of immutable values
+        self._shared_names: set[str] = set()  # states saved by reference (add_state)
         self._scalars: dict[str, list[str]] = {}
         # Fast fmi2GetReal/fmi2SetReal (see get_real): value reference -> where it lives,
         # and the compiled plan of every vr list seen so far.
@@ -467,11 +468,14 @@ class CoopSlave(Fmi2Slave):
         )
         self._output_deps[name] = tuple(depends_on)
 
-    def add_state(self, *names: str, flat: bool = False) -> None:
+    def add_state(self, *names: str, flat: bool = False, shared: bool = False) -> None:
         """Declare internal attributes (integrators, RNG, memories) saved with the FMU state.
 
         ``flat``: each is a list of immutable values (floats, bools) whenever it is a list,
         so that saving and restoring the state copies it by slicing, not deep.
+        ``shared``: each value is never changed in place, only replaced (a table loaded at
+        initialization, its arrays read-only), so a saved state keeps a reference to it
+        instead of a copy.
         """
         for name in names:
             if not hasattr(self, name):
@@ -479,6 +483,8 @@ class CoopSlave(Fmi2Slave):
             self._state_names.append(name)
             if flat:
                 self._flat_names.add(name)
+            if shared:
+                self._shared_names.add(name)
 
     # ------------------------------------------------------------------ logging
     def warn(self, msg: str) -> None:
@@ -788,9 +794,11 @@ class CoopSlave(Fmi2Slave):
 
     def _copy_state_value(self, name: str, value):
         """A copy of one state attribute: a declared vector (a list of floats, bools or
-        strings) by slicing, anything else (generators, tables) deep."""
+        strings) by slicing, a shared one by reference, anything else (generators) deep."""
         if type(value) is list and name in self._flat_names:
             return value[:]
+        if name in self._shared_names:
+            return value
         return copy.deepcopy(value)
 
     def _get_fmu_state(self):

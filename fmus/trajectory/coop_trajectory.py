@@ -45,7 +45,8 @@ class Trajectory(CoopSlave):
         self.add_output("qd_nom", "rad/s", "IRB 2000 nominal joint velocity", size=6)
         self.time = 0.0
         self.table: tuple[np.ndarray, np.ndarray] | None = None
-        self.add_state("time", "table")
+        self.add_state("time")
+        self.add_state("table", shared=True)  # replaced at initialization, never changed
         self._lists_of = None
         self._times: list[float] = []
         self._rows: list[list[float]] = []
@@ -73,9 +74,12 @@ class Trajectory(CoopSlave):
             time, q6, q_nom, qd_nom = load_table(path)
         except (RoboticsError, OSError, ValueError) as exc:
             raise InvalidParameterError(f"Trajectory: parameter table_file: {exc}") from None
-        self.table = (np.asarray(time, dtype=float),
-                      np.hstack([np.asarray(q6, float), np.asarray(q_nom, float),
-                                 np.asarray(qd_nom, float)]))
+        table = (np.array(time, dtype=float),
+                 np.hstack([np.asarray(q6, float), np.asarray(q_nom, float),
+                            np.asarray(qd_nom, float)]))
+        for array in table:  # shared by the saved FMU states (add_state)
+            array.setflags(write=False)
+        self.table = table
         self.time = self.start_time
 
     def evaluate(self) -> None:

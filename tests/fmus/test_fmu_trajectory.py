@@ -45,3 +45,23 @@ def test_malformed_file_names_file_and_line(py_slave, tmp_path):
 def test_missing_file_names_it(py_slave, tmp_path):
     with pytest.raises(InvalidParameterError, match=r"nope\.csv' does not exist"):
         py_slave(Trajectory, {"table_file": str(tmp_path / "nope.csv")})
+
+
+def test_a_saved_state_shares_the_read_only_table_and_restores_into_another_instance(
+        py_slave, tmp_path):
+    # The table is replaced at initialization, never changed: a saved state keeps a
+    # reference (a deep copy cost 164 KiB and the table's re-listing per state), and a
+    # state restored into an instance of another table plays the saved one.
+    one = _write(tmp_path / "one.csv", [[0.0] + [0.0] * 17, [1.0] + [1.0] * 17])
+    two = _write(tmp_path / "two.csv", [[0.0] + [0.0] * 17, [1.0] + [2.0] * 17])
+    a = py_slave(Trajectory, {"table_file": str(one)})
+    b = py_slave(Trajectory, {"table_file": str(two)})
+    a.slave.do_step(0.0, 0.5)
+    state = a.slave._get_fmu_state()
+    assert state["table"] is a.slave.table
+    assert not any(array.flags.writeable for array in a.slave.table)
+    b.slave._set_fmu_state(state)
+    assert list(b.vector("q_nom", 6)) == [0.5] * 6
+    b.slave.do_step(0.5, 0.25)
+    assert list(b.vector("q_nom", 6)) == [0.75] * 6
+    assert list(a.vector("q_nom", 6)) == [0.5] * 6  # the saved instance goes on unchanged
