@@ -183,6 +183,9 @@ class Flat:
     #: What the package asks for that is ignored, as the standard says (reported, not
     #: refused): parameter names of its bindings that match no variable.
     warnings: list[str] = field(default_factory=list)
+    #: Component connectors whose unit cannot be converted to their FMU variable's: said
+    #: once, at the connector (not again at each connection through it).
+    bad_connector_units: set[Key] = field(default_factory=set)
     ssd_references: int = 0
     ssd_limit_reported: bool = False
     ssd_components: int = 0
@@ -345,6 +348,14 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
             flat.problem(c.location, f"{comp.name}.{c.name}: connector kind {c.kind!r} does "
                                      f"not match the FMU variable causality "
                                      f"{var.causality!r}")
+        # Its unit, connected or not: a value given for it (--set, a binding of a
+        # variable without a unit) is in that unit too.
+        key = ("c", comp.name, c.name)
+        _, problem = _fmu_boundary(flat, key, c, into_fmu=var.causality in ("input",
+                                                                            "parameter"))
+        if problem:
+            flat.problem(c.location, f"{comp.name}.{c.name}: {problem}")
+            flat.bad_connector_units.add(key)
 
 
 def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connector: str,
@@ -724,7 +735,7 @@ def _hop(flat: Flat, edge: Edge, unit: str | None,
         affine = compose(affine, (t.factor, t.offset))
     if edge.end[0] == "c":
         into, problem = _fmu_boundary(flat, edge.end, edge.end_connector, into_fmu=True)
-        if problem:
+        if problem and edge.end not in flat.bad_connector_units:
             return affine, end_unit, problem
         affine = compose(affine, into)
     return affine, end_unit if end_unit is not None else unit, None
@@ -921,7 +932,8 @@ def connections(flat: Flat) -> list[Connection]:
         unit = _endpoint_unit(flat, start, first.start_connector)
         out_map, problem = _fmu_boundary(flat, start, first.start_connector, into_fmu=False)
         if problem:
-            flat.problem(first.definition.location, f"{start_name}: {problem}")
+            if start not in flat.bad_connector_units:
+                flat.problem(first.definition.location, f"{start_name}: {problem}")
             continue
         for end, (factor, offset), edge, problems, maps, _ in trace(
                 flat, start, unit, out_map, fmi_type(var)):

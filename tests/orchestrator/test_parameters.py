@@ -228,14 +228,14 @@ def test_a_parameter_route_written_from_its_target_sets_the_parameter(make_packa
 
 def test_a_unit_problem_on_a_parameter_route_is_reported(make_package, gain_in_m):
     text = w.ssd(w.system("root", [
-        w.component("g", R + "GainM.fmu", w.connector("k", "parameter", unit="s"))],
+        w.component("g", R + "GainM.fmu", w.connector("k", "parameter"))],
         [w.connection("S", "g.k")],
-        system_connectors=[w.connector("S", "parameter", unit="m")],
-        params=w.bindings(inline(real("S", 1.0, unit="m")))), unit_defs=UNITS)
+        system_connectors=[w.connector("S", "parameter", unit="s")],
+        params=w.bindings(inline(real("S", 1.0, unit="s")))), unit_defs=UNITS)
     [problem] = problems_of(make_package, text, extra={R + "GainM.fmu": gain_in_m})
     assert "parameter 'S' bound at 'root': " in problem
-    assert problem.endswith("S -> g.k: incompatible units: unit 'm' (m) cannot be converted "
-                            "to 's' (s)"), problem
+    assert problem.endswith("S -> g.k: incompatible units: unit 's' (s) cannot be converted "
+                            "to 'm' (m)"), problem
 
 
 def test_binding_problems(make_package):

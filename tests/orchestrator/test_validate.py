@@ -220,9 +220,25 @@ def test_a_connector_unit_other_than_its_fmu_variables_is_converted_at_the_fmu(
         w.component("b", R + "GainM.fmu", w.connector("u", "input"))],
         [w.connection("a.y", "b.u")]), unit_defs=units)
     [problem] = problems_of(make_package, text, extra={R + "GainM.fmu": metres})
-    assert problem.endswith("a.y: connector unit 's' and the FMU variable's unit 'm': "
-                            "incompatible units: unit 'm' (m) cannot be converted to "
-                            "'s' (s)"), problem
+    assert problem == (at(text, 'unit="s"', "Connector")
+                       + ": a.y: connector unit 's' and the FMU variable's unit 'm': "
+                       "incompatible units: unit 'm' (m) cannot be converted to 's' (s)")
+    # Said at the connector whether connected or not (a value given for it is in its
+    # unit), once however many connections go through it; an undefined unit too.
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainM.fmu", w.connector("y", "output", unit="s"),
+                    w.connector("u", "input", unit="furlong")),
+        w.component("b", R + "GainM.fmu", w.connector("u", "input")),
+        w.component("c", R + "GainM.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u"), w.connection("a.y", "c.u")]), unit_defs=units)
+    problems = problems_of(make_package, text, extra={R + "GainM.fmu": metres})
+    assert problems == [
+        at(text, 'unit="s"', "Connector") + ": a.y: connector unit 's' and the FMU "
+        "variable's unit 'm': incompatible units: unit 'm' (m) cannot be converted to "
+        "'s' (s)",
+        at(text, 'unit="furlong"', "Connector") + ": a.u: connector unit 'furlong' and "
+        "the FMU variable's unit 'm': unit 'furlong' is not defined (neither in the SSD "
+        "<Units> nor in the FMU's UnitDefinitions)"], problems
 
 
 def test_two_variables_with_one_flattened_name_are_a_problem(make_package, test_fmus,
