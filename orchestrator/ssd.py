@@ -710,6 +710,10 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
             _step_size(exp, display, problems), _loc(display, exp))
     if experiment.step_size is None:
         experiment.step_size = _step_size(system_elem, display, problems)
+    for dictionaries in system_elem.iter(f"{{{SSD}}}SignalDictionaries"):
+        # Inert without a SignalDictionaryReference, which is refused (_system).
+        tolerated.append(f"{display}:{dictionaries.sourceline}: <ssd:SignalDictionaries> "
+                         "are not supported and are ignored (no element may refer to them)")
     for nested in system_elem.iter(f"{{{SSD}}}System"):
         if nested is not system_elem and _own_annotations(nested):
             tolerated.append(f"{display}:{nested.sourceline}: the placement annotation of "

@@ -110,6 +110,20 @@ def test_empty_lists_other_tools_write_are_ignored_with_a_warning(tmp_path):
     assert [e.name for e in doc.system.elements] == ["g"] and doc.system.connections == []
 
 
+def test_signal_dictionaries_are_ignored_with_a_warning(tmp_path):
+    # No element may refer to one (a SignalDictionaryReference is refused), so it is inert.
+    text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu")]))
+    text = text.replace("</ssd:Elements>\n", "</ssd:Elements>\n<ssd:SignalDictionaries>"
+                        '<ssd:SignalDictionary name="d"><ssd:DictionaryEntry name="s">'
+                        "<ssc:Real/></ssd:DictionaryEntry></ssd:SignalDictionary>"
+                        "</ssd:SignalDictionaries>\n", 1)
+    doc = read_ssd(write(tmp_path, text), "SystemStructure.ssd")
+    assert doc.warnings == [
+        f"SystemStructure.ssd:{w.line_of(text, '<ssd:SignalDictionaries>')}: "
+        "<ssd:SignalDictionaries> are not supported and are ignored (no element may refer "
+        "to them)"]
+
+
 def test_the_warning_of_an_empty_list_reaches_the_config(make_package):
     text = w.ssd(w.system("root", [w.component("g", R + "Gain.fmu")]))
     text = text.replace("</ssd:Elements>\n", "</ssd:Elements>\n<ssd:Connections/>\n", 1)
