@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from fmpy.model_description import ModelVariable
@@ -364,6 +365,24 @@ def override_set(values: dict[str, object]) -> ParameterSet:
     return ParameterSet(params, {}, Location("overrides"))
 
 
+def _check_mapping(flat: Flat, mapping: Sequence, names: set[str]) -> None:
+    """Warn about MappingEntries that do nothing or undo one another: a source that names
+    no parameter of the set (a misspelling: the value goes in unmapped under its own
+    name), and two of one target (the later value wins)."""
+    targets: dict[str, object] = {}
+    for e in mapping:
+        if e.source not in names:
+            flat.warnings.append(f"{e.location}: MappingEntry source {e.source!r} names no "
+                                 "parameter of the parameter set it maps: the entry is "
+                                 "ignored")
+        elif e.target in targets:
+            flat.warnings.append(f"{e.location}: MappingEntry target {e.target!r} is also "
+                                 f"the target of the entry at {targets[e.target]}: the "
+                                 "later value wins")
+        else:
+            targets[e.target] = e.location
+
+
 def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int,
           assignments: dict[tuple[str, str], _Assignment], counter: list[int],
           problems: list[str], bindings: list[ParameterBindingDef] | None = None) -> None:
@@ -375,6 +394,7 @@ def _bind(flat: Flat, element: ComponentDef | SystemDef, path: tuple, depth: int
         entries: dict[str, list] = {}
         for e in mapping or []:
             entries.setdefault(e.source, []).append(e)
+        _check_mapping(flat, mapping or [], {binding.prefix + v.name for v in pset.parameters})
         # One pass per parameter value and MappingEntry of its name (one without any).
         for pv, entry in ((v, e) for v in pset.parameters
                           for e in entries.get(binding.prefix + v.name) or [None]):

@@ -105,6 +105,24 @@ def test_inline_mapping_after_prefix(make_package):
     assert params_of(make_package, text) == {"g": {"k": 3.0}}
 
 
+def test_mapping_entries_that_do_nothing_or_undo_another_are_warned_about(make_package):
+    # "gian" names no parameter: the value of "gain" goes in under its own name (and is
+    # ignored, matching no variable); two entries to "k": the later value wins.
+    mapping = w.parameter_mapping(w.mapping_entry("gian", "k"), w.mapping_entry("a", "k"),
+                                  w.mapping_entry("b", "k"))
+    text = w.ssd(w.system("root", [gain("g", inline(real("a", 1.0), real("b", 2.0),
+                                                    real("gain", 3.0), mapping=mapping))]))
+    with pytest.warns(SspWarning) as caught:
+        assert params_of(make_package, text) == {"g": {"k": 2.0}}
+    messages = [str(c.message) for c in caught]
+    assert any("MappingEntry source 'gian' names no parameter of the parameter set it "
+               "maps: the entry is ignored" in m for m in messages), messages
+    line_a, line_b = (w.line_of(text, f'source="{name}"') for name in "ab")
+    assert any(f"SystemStructure.ssd:{line_b} <MappingEntry>: MappingEntry target 'k' is "
+               f"also the target of the entry at SystemStructure.ssd:{line_a} "
+               "<MappingEntry>: the later value wins" in m for m in messages), messages
+
+
 def typed(*bindings_):
     return w.component("t", R + "Typed.fmu", params=w.bindings(*bindings_))
 
