@@ -197,3 +197,14 @@ def line_of(text: str, needle: str, occurrence: int = 1) -> int:
             if count == occurrence:
                 return number
     raise ValueError(f"{needle!r} not found {occurrence} time(s)")
+
+
+def copy_zip(src: Path, dst: Path, change) -> Path:
+    """Copy the zip ``src`` (an FMU) to ``dst``, each entry's bytes through
+    ``change(name, data)``: the bytes to write, or None to leave the entry out."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = change(item.filename, zin.read(item))
+            if data is not None:
+                zout.writestr(item, data)
+    return dst

@@ -182,11 +182,8 @@ def test_validate_checks_the_experiment_and_the_binaries_a_run_needs(tmp_path, t
                           **fmu})
     assert code == 1 and "step size must be a positive number of s, got 0.0" in err, err
     assert validate({"SystemStructure.ssd": w.ssd(system), **fmu})[0] == 0
-    bare = tmp_path / "Gain.fmu"
-    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(bare, "w") as dst:
-        for item in src.infolist():
-            if not item.filename.startswith(f"binaries/{fmpy.platform}/"):
-                dst.writestr(item, src.read(item))
+    bare = w.copy_zip(test_fmus["Gain"], tmp_path / "Gain.fmu", lambda name, data:
+                      None if name.startswith(f"binaries/{fmpy.platform}/") else data)
     code, err = validate({"SystemStructure.ssd": w.ssd(system, stop=1.0),
                           "resources/Gain.fmu": bare})
     assert code == 0, err

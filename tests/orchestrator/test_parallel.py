@@ -235,14 +235,8 @@ def test_fatal_gives_up_the_fmus_instances_in_its_own_process_only(tmp_path, tes
 def test_failed_creations_report_the_first_in_component_order(tmp_path, test_fmus, workers):
     # A library that cannot be loaded, for a component in the worker and one after it in
     # this process: the one reported is the first in the SSD, as with one process.
-    import zipfile
-
-    broken = tmp_path / "Broken.fmu"
-    with zipfile.ZipFile(test_fmus["Gain"]) as zin, zipfile.ZipFile(broken, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            zout.writestr(item, b"not a shared library" if item.filename.startswith(
-                "binaries/") else data)
+    broken = w.copy_zip(test_fmus["Gain"], tmp_path / "Broken.fmu", lambda name, data:
+                        b"not a shared library" if name.startswith("binaries/") else data)
     fmus = dict(test_fmus, Broken=broken)
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("b1", "Broken", [IN, OUT], []), ("b2", "Broken", [IN, OUT], [])]

@@ -415,14 +415,12 @@ def test_a_python_fmu_whose_module_another_fmu_brought_is_refused(tmp_path, test
     # pythonfmu imports each FMU's modules into the host's interpreter, so in one process
     # Gain100 silently ran Gain's code (y = 2, not 200). It is refused before it is
     # loaded, naming both FMUs; in another process it runs its own code.
-    gain100 = tmp_path / "Gain100.fmu"
-    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(gain100, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "resources/orch_gain.py":
-                data = data.replace(b"self.k * self.u", b"100.0 * self.k * self.u")
-                assert b"100.0" in data
-            dst.writestr(item, data)
+    source = b"self.k * self.u"
+    gain100 = w.copy_zip(test_fmus["Gain"], tmp_path / "Gain100.fmu", lambda name, data:
+                         data.replace(source, b"100.0 * " + source)
+                         if name == "resources/orch_gain.py" else data)
+    with zipfile.ZipFile(gain100) as changed:
+        assert b"100.0 * " in changed.read("resources/orch_gain.py")
     comps = [("src", "Source", [OUT], [("b", "Real", 2.0)]),
              ("g1", "Gain", [IN, OUT], []), ("g100", "Gain100", [IN, OUT], [])]
     ssp = package(tmp_path, {**test_fmus, "Gain100": gain100}, comps,

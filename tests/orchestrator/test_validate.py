@@ -245,15 +245,9 @@ def test_two_variables_with_one_flattened_name_are_a_problem(make_package, test_
                                                              tmp_path):
     # Gain's "y" renamed "b.y" in a copy: component a's b.y and component a.b's y would
     # both be the result column (and parameter name) "a.b.y".
-    import zipfile
-
-    dotted = tmp_path / "GainDot.fmu"
-    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(dotted, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'name="y"', b'name="b.y"')
-            dst.writestr(item, data)
+    dotted = w.copy_zip(test_fmus["Gain"], tmp_path / "GainDot.fmu", lambda name, data:
+                        data.replace(b'name="y"', b'name="b.y"')
+                        if name == "modelDescription.xml" else data)
     text = w.ssd(w.system("root", [
         w.component("a", R + "GainDot.fmu", w.connector("b.y", "output")), gain("a.b")]))
     [problem] = problems_of(make_package, text, extra={R + "GainDot.fmu": dotted})
@@ -492,7 +486,6 @@ def test_model_descriptions_are_cached_by_content(test_fmus, tmp_path, monkeypat
     """A package is extracted into a new folder for every run: the same FMU under another
     path is not parsed again, a changed modelDescription.xml is, and a file that is no
     zip archive gets fmpy's own error."""
-    import zipfile
 
     from orchestrator import validate
 
@@ -517,12 +510,9 @@ def test_model_descriptions_are_cached_by_content(test_fmus, tmp_path, monkeypat
 
     changed = tmp_path / "c" / "Gain.fmu"
     changed.parent.mkdir()
-    with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(changed, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'description="', b'description="changed: ', 1)
-            dst.writestr(item, data)
+    w.copy_zip(test_fmus["Gain"], changed, lambda name, data: data.replace(
+        b'description="', b'description="changed: ', 1)
+        if name == "modelDescription.xml" else data)
     assert validate.validated_model_description(changed) is None
     other = validate.model_description(changed)
     assert other is not md and other.description.startswith("changed: ")
@@ -556,7 +546,6 @@ def test_a_rewrite_in_place_is_read_again_and_a_huge_description_is_not_hashed(
     file): the changed content is read, not the cached one. A modelDescription.xml over
     the hashing bound is read by fmpy each time, never inflated for a key."""
     import os
-    import zipfile
 
     from orchestrator import validate
 
@@ -564,12 +553,8 @@ def test_a_rewrite_in_place_is_read_again_and_a_huge_description_is_not_hashed(
     monkeypatch.setattr(validate, "_md_keys", {})
 
     def variant(path, old: bytes, new: bytes):
-        with zipfile.ZipFile(test_fmus["Gain"]) as src, zipfile.ZipFile(path, "w") as dst:
-            for item in src.infolist():
-                data = src.read(item)
-                if item.filename == "modelDescription.xml":
-                    data = data.replace(old, new, 1)
-                dst.writestr(item, data)
+        w.copy_zip(test_fmus["Gain"], path, lambda name, data: data.replace(old, new, 1)
+                   if name == "modelDescription.xml" else data)
 
     fmu = tmp_path / "Gain.fmu"
     variant(fmu, b'description="', b'description="aaaaa ')
