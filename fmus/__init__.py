@@ -30,7 +30,8 @@ _ONCE: dict[str, object] = {}
 
 def once(key: str, compute: Callable[[], T]) -> T:
     """``compute()`` the first time ``key`` is asked for in this process, the same value
-    after (return immutable values: every instance shares it)."""
+    after: every instance shares it, so it is never changed in place (a tuple, or arrays
+    that are copied where used)."""
     if key not in _ONCE:
         _ONCE[key] = compute()
     return _ONCE[key]  # type: ignore[return-value]

@@ -367,9 +367,10 @@ class FmuSlave:
         """
         clash = python_module_clash(Path(unzip_dir))
         if clash is not None:
-            raise SimulationError(f"component {name!r}: {model.source}: {clash}",
+            raise SimulationError(f"component {name!r} ({Path(model.source).name}): {clash}",
                                   component=name)
-        _LOADED_FROM[Path(unzip_dir).resolve()] = str(model.source)
+        _LOADED_FROM.setdefault(Path(unzip_dir).resolve(),
+                                f"component {name!r} ({Path(model.source).name})")
         messages: deque[str] = deque(maxlen=MAX_LOG_MESSAGES)
         key = next(_LOG_KEYS)
         _LOG_LISTS[key] = messages
@@ -500,9 +501,10 @@ class FmuSlave:
 
 #: Python sources of a pythonfmu FMU's folder, ``[(module name, path)]``, by folder.
 _PYTHON_SOURCES: dict[Path, list[tuple[str, Path]]] = {}
-#: Extracted FMU folder -> the FMU file it came from, as FmuSlave.create saw it.
+#: Extracted FMU folder -> the first component loaded from it in this process, named.
 _LOADED_FROM: dict[Path, str] = {}
-#: (an FMU's source file, a loaded module's file) found to be the same code.
+#: (an FMU's source file, a loaded module's file) found to be the same code, or the
+#: second not from an FMU.
 _SAME_SOURCE: set[tuple[Path, str]] = set()
 #: SHA-256 of a source file by path, size and modification time.
 _SOURCE_DIGESTS: dict[tuple[str, int, int], str] = {}
@@ -544,30 +546,30 @@ def python_module_clash(unzip_dir: Path) -> str | None:
 
     pythonfmu imports an FMU's modules (``resources/<slave module>.py`` and the packages
     beside it) into the host's interpreter, where they stay in ``sys.modules``: a module
-    of that name imported before, by another FMU or by the host, is the one the FMU
-    gets. When its source differs from the FMU's own (two FMUs with the same slave
-    module name, two builds of one package), the FMU would silently run the other's
-    code. pythonfmu's own package is left out: FMUs built with different pythonfmu
-    versions share the first one's, as pythonfmu does by design.
+    of that name that another FMU brought in before is the one this FMU gets. When its
+    source differs from this FMU's own (two FMUs with the same slave module name, two
+    builds of one package), the FMU would silently run the other's code. Modules of the
+    host itself (the standard library, site-packages, a checkout) are left to the host,
+    and so is pythonfmu's own package, which FMUs of different pythonfmu versions share
+    by pythonfmu's design.
     """
     for module_name, path in _python_sources(unzip_dir):
         loaded = getattr(sys.modules.get(module_name), "__file__", None)
         if not loaded or not loaded.endswith(".py") or (path, loaded) in _SAME_SOURCE:
             continue
-        theirs = _source_digest(loaded)
-        if Path(loaded).resolve() == path or theirs is None or theirs == _source_digest(path):
-            _SAME_SOURCE.add((path, loaded))  # both extracted once per process: unchanged
-        else:
-            rel = path.relative_to(unzip_dir.resolve() / "resources").as_posix()
-            source = next((f"{fmu} (extracted in {folder})"
-                           for folder, fmu in _LOADED_FROM.items()
-                           if Path(loaded).resolve().is_relative_to(folder)), loaded)
-            return (f"its Python module {module_name} (resources/{rel}) differs from the "
-                    f"module of that name this process imported before, from {source}: "
-                    "Python FMUs share their modules through sys.modules, so this FMU "
-                    "would run that code instead of its own (run the component in another "
-                    "process, --place COMPONENT=1 with --jobs 2, or rename the module in "
-                    "one of the FMUs; two builds of one FMU cannot share a process)")
+        here = Path(loaded).resolve()
+        origin = next((who for folder, who in _LOADED_FROM.items()
+                       if here.is_relative_to(folder)), None)
+        if origin is None or here == path or _source_digest(loaded) == _source_digest(path):
+            _SAME_SOURCE.add((path, loaded))  # an FMU's files do not change once loaded
+            continue
+        rel = path.relative_to(unzip_dir.resolve() / "resources").as_posix()
+        return (f"its Python module {module_name} (resources/{rel}) differs from the module "
+                f"of that name that {origin} brought into this process before: Python FMUs "
+                "share their modules through sys.modules, so this FMU would run that code "
+                "instead of its own (run the component in another process, --place "
+                "COMPONENT=1 with --jobs 2, or rename the module in one of the FMUs; two "
+                "builds of one FMU cannot share a process)")
     return None
 
 

@@ -324,12 +324,16 @@ def _validate(args: argparse.Namespace) -> int:
     from orchestrator.build import missing_binary, read_model_info
     from orchestrator.loader import load
     from orchestrator.master import Master
-    from orchestrator.run import _Described, resolve_experiment
+    from orchestrator.run import MAX_STEPS, _Described, resolve_experiment
 
     config = load(args.file, args.ssd, **overrides(args))
     try:
         models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
-        resolve_experiment(config, models=models, required=False)  # what a run would take
+        t0, stop, h, _ = resolve_experiment(config, models=models, required=False)
+        if stop is not None and h is not None and (stop - t0) / h > MAX_STEPS:
+            print(f"orchestrator validate: warning: the package's experiment, {stop - t0:g} s "
+                  f"at a step of {h:g} s, is more than {MAX_STEPS:.0e} steps: a run needs "
+                  "--stop-time or --step-size", file=sys.stderr)
         master = Master(config, _Described(models), loop=args.loop)
         for name, c in config.components.items():
             missing = missing_binary(c.fmu, models[name])
@@ -411,10 +415,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"orchestrator {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # `orchestrator info ... | head`: the reader has what it wanted
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes it
-        return 128 + signal.SIGPIPE
 
 
 def entry() -> None:
@@ -427,7 +427,14 @@ def entry() -> None:
     # A crash in an FMU's native code in this process (SIGSEGV) prints where it happened
     # instead of ending in silence.
     faulthandler.enable()
-    exit_process(main())
+    try:
+        code = main()
+        sys.stdout.flush()  # a closed pipe shows here for buffered output, not at exit
+    except BrokenPipeError:  # `orchestrator info ... | head`: the reader has what it wanted
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # nothing left to fail at the exit's flush
+        code = 128 + signal.SIGPIPE
+    exit_process(code)
 
 
 if __name__ == "__main__":

@@ -113,11 +113,11 @@ class Package:
         if name not in self.ssd_files:
             have = ", ".join(self.ssd_files) if self.ssd_files else "none"
             deeper = sorted(p.relative_to(self.root).as_posix()
-                            for p in self.root.glob("*/*.ssd"))[:3] \
-                if not self.ssd_files else []
-            hint = (f"; the package root must hold them, and {', '.join(deeper)} lie in a "
-                    "folder below it (zip the folder's content, not the folder)"
-                    if deeper else "")
+                            for p in self.root.glob("*/*.ssd")) if not self.ssd_files else []
+            listed = ", ".join(deeper[:3]) + (", ..." if len(deeper) > 3 else "")
+            hint = (f"; the package root must hold them, and {listed} "
+                    f"{'lies' if len(deeper) == 1 else 'lie'} in a folder below it (zip the "
+                    "folder's content, not the folder)" if deeper else "")
             raise PackageError(f"{self.source}: no SSD file {name!r} at the package root "
                                f"(SSD files found: {have}){hint}")
         return self.root / name

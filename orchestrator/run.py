@@ -62,7 +62,7 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     required : bool
         False: a stop time or step size that nothing gives is no error (``validate``: a
         run gives them); it comes back as None, with 0 steps, and the values there are
-        are checked all the same.
+        are checked all the same; so is a run of more than :data:`MAX_STEPS` steps.
 
     Returns
     -------
@@ -102,6 +102,8 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     if stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
     steps = (stop - t0) / h
+    if not steps <= MAX_STEPS and not required:  # validate: a run may give other times
+        return float(t0), float(stop), float(h), 0
     if not steps <= MAX_STEPS:
         raise ExperimentError(f"{where}: {stop - t0:g} s at a step of {h:g} s is {steps:.3g} "
                               f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "
@@ -433,22 +435,28 @@ def _check_output(output: Path, path: Path, package) -> None:
     inside = root is not None and target.is_relative_to(root) and target.exists()
     if target == path.resolve() or (inside and (
             target.suffix.lower() in _PACKAGE_SUFFIXES
-            or "resources" in target.relative_to(root).parts)) or _hard_link_into(target,
-                                                                                  path):
+            or "resources" in target.relative_to(root).parts)) or _hard_link_into(
+                target, path, root):
         raise ExperimentError(f"the results file {output} is the package {path} or one of "
                               f"its files: give another --output")
 
 
-def _hard_link_into(target: Path, path: Path) -> bool:
-    """``target`` is another name (a hard link) of the package archive ``path`` or of a
-    file of the package folder ``path``."""
+def _hard_link_into(target: Path, path: Path, root: Path | None) -> bool:
+    """``target`` is another name (a hard link) of a file the run must not replace: the
+    package archive ``path``, or, for a package folder (``root``, also the folder of an
+    ``.ssd`` given alone), one of its SSD, SSV, SSM or FMU files or a file under
+    ``resources/`` (an earlier run's CSV in the folder may be replaced)."""
     try:
         st = target.stat()
         if st.st_nlink < 2:
             return False
         source = path.resolve()
-        files = [source] if source.is_file() else (p for p in source.rglob("*") if p.is_file())
-        return any(os.path.samestat(st, p.stat()) for p in files)
+        if source.is_file() and source.suffix.lower() != ".ssd":
+            return os.path.samestat(st, source.stat())
+        return root is not None and any(
+            os.path.samestat(st, p.stat()) for p in root.rglob("*")
+            if p.is_file() and (p.suffix.lower() in _PACKAGE_SUFFIXES
+                                or "resources" in p.relative_to(root).parts))
     except OSError:  # no such file yet, or one the check cannot read: the run's own error
         return False
 

@@ -43,16 +43,19 @@ class Unit:
     base: bool = True
 
     def same_as(self, other: Unit) -> bool:
-        """The same quantity and scale as ``other`` (the names may differ)."""
-        return (self.exponents, self.factor, self.offset) == \
-            (other.exponents, other.factor, other.offset)
+        """The same quantity and scale as ``other`` (the names may differ), to the digits
+        files write: ``deg`` as 0.0174532925199433 or as pi/180 to 17 digits is one unit."""
+        return self.exponents == other.exponents and all(
+            math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+            for a, b in ((self.factor, other.factor), (self.offset, other.offset)))
 
     def describe(self) -> str:
-        """``SI value = 1 x value + 273.15 (K)``; ``no BaseUnit`` for a name only."""
+        """``SI value = 1 x value + 273.15 (K)``, each number to all its digits; ``no
+        BaseUnit`` for a name only."""
         if not self.base:
             return "no BaseUnit"
-        return (f"SI value = {self.factor:.12g} x value + {self.offset:.12g} "
-                f"({self.dimension()})")
+        factor, offset = (repr(x).removesuffix(".0") for x in (self.factor, self.offset))
+        return f"SI value = {factor} x value + {offset} ({self.dimension()})"
 
     def dimension(self) -> str:
         """The exponents as text, e.g. ``kg.m.s-2``; ``1`` for a dimensionless unit."""

@@ -183,8 +183,10 @@ class Flat:
     #: What the package asks for that is ignored, as the standard says (reported, not
     #: refused): parameter names of its bindings that match no variable.
     warnings: list[str] = field(default_factory=list)
-    #: Component connectors whose unit cannot be converted to their FMU variable's: said
-    #: once, at the connector (not again at each connection through it).
+    #: Component connectors whose unit cannot be converted to their FMU variable's, with
+    #: the problem; those connected are said once, at the connector (not again at each
+    #: connection through them), in ``bad_connector_units``.
+    connector_unit_problems: dict[Key, tuple[Location, str]] = field(default_factory=dict)
     bad_connector_units: set[Key] = field(default_factory=set)
     ssd_references: int = 0
     ssd_limit_reported: bool = False
@@ -348,14 +350,14 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
             flat.problem(c.location, f"{comp.name}.{c.name}: connector kind {c.kind!r} does "
                                      f"not match the FMU variable causality "
                                      f"{var.causality!r}")
-        # Its unit, connected or not: a value given for it (--set, a binding of a
-        # variable without a unit) is in that unit too.
+        # Its unit: a problem once, here, when a connection goes through it (see
+        # _connector_units), else a warning.
         key = ("c", comp.name, c.name)
         _, problem = _fmu_boundary(flat, key, c, into_fmu=var.causality in ("input",
                                                                             "parameter"))
         if problem:
-            flat.problem(c.location, f"{comp.name}.{c.name}: {problem}")
-            flat.bad_connector_units.add(key)
+            flat.connector_unit_problems[key] = (c.location,
+                                                 f"{comp.name}.{c.name}: {problem}")
 
 
 def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connector: str,
@@ -456,6 +458,7 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
     flat.warnings.extend(doc.warnings)
     _expand(flat, doc.system, (doc.file,), ())
     _walk(flat, doc.system, ())
+    _connector_units(flat)
     _once_per_process(flat)
     _unique_flat_names(flat)
     for jobs, placed in doc.placements.items():
@@ -464,6 +467,20 @@ def flatten(doc: SsdDocument, package: Package) -> Flat:
                 flat.problem(location, f"placement for {jobs} processes: no component "
                                        f"{name!r} (components: {', '.join(flat.components)})")
     return flat
+
+
+def _connector_units(flat: Flat) -> None:
+    """A connector unit that does not convert to its FMU variable's is a problem when a
+    connection goes through it, else a warning: a value bound or set for the variable
+    is in the variable's own unit, and the connector's is then unused."""
+    connected = {k for e in flat.edges for k in (e.start, e.end)}
+    for key, (location, text) in flat.connector_unit_problems.items():
+        if key in connected:
+            flat.problem(location, text)
+            flat.bad_connector_units.add(key)
+        else:
+            flat.warnings.append(f"{location}: {text} (unused: the connector is not "
+                                 "connected)")
 
 
 #: At most this many SSD components are expanded per system structure, and nested this
@@ -676,6 +693,15 @@ def _hop_unit(flat: Flat, name: str, comps: list[FlatComponent | None]) -> Unit 
     return known[0][0] if known else (found[0][0] if found else None)
 
 
+def _same_name_conflict(flat: Flat, unit: str, keys: Sequence[Key]) -> str | None:
+    """A problem when the SSD and the FMUs at ``keys`` define ``unit`` differently."""
+    try:
+        _hop_unit(flat, unit, [flat.components.get(k[1]) for k in keys if k[0] == "c"])
+    except UnitError as exc:
+        return str(exc)
+    return None
+
+
 def _unit_map(flat: Flat, unit: str, to_unit: str, keys: Sequence[Key],
               ) -> tuple[tuple[float, float], str | None]:
     """Affine conversion ``unit -> to_unit`` (names looked up in the SSD and in the FMUs
@@ -725,10 +751,12 @@ def _hop(flat: Flat, edge: Edge, unit: str | None,
     end_unit = _endpoint_unit(flat, edge.end, edge.end_connector)
     affine = (1.0, 0.0)
     conn = edge.definition
-    if end_unit is not None and unit is not None and end_unit != unit \
-            and not conn.suppress_unit_conversion:
-        affine, problem = _unit_map(flat, unit, end_unit, [edge.start, edge.end])
-        if problem:
+    if end_unit is not None and unit is not None and not conn.suppress_unit_conversion:
+        if end_unit != unit:
+            affine, problem = _unit_map(flat, unit, end_unit, [edge.start, edge.end])
+        else:  # one name: no conversion, unless the two sides define it differently
+            problem = _same_name_conflict(flat, unit, [edge.start, edge.end])
+        if problem and edge.end not in flat.bad_connector_units:  # else said there
             return affine, end_unit, problem
     t = conn.transformation
     if isinstance(t, LinearMap):

@@ -40,9 +40,10 @@ def write_summary(results: dict[str, object], path: Path) -> Path:
     rows = summary_rows(results)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow([k if k in ("experiment", "figure") else f"{k} ({unit(k)})"
-                    for k in rows[0]])
+        keys = list(rows[0])
+        w.writerow([k if k in ("experiment", "figure") else f"{k} ({unit(k)})" for k in keys])
         for row in rows:
+            values = (row[k] for k in keys)
             w.writerow([f"{v:.6g}" if isinstance(v, float) and not math.isnan(v) else
-                        ("" if isinstance(v, float) else v) for v in row.values()])
+                        ("" if isinstance(v, float) else v) for v in values])
     return path

@@ -535,3 +535,16 @@ def test_calls_out_of_their_fmi_state_are_ignored_and_logged(open_fmu, model, tr
         "4.2.4: only in initializationMode)",
         f"{model}: fmi2Terminate in state terminated ignored (FMI 2.0, 4.2.4: only in "
         "stepComplete)"], fmu.messages
+
+
+def test_own_bundle_of_a_deleted_folder_climbs_no_higher(tmp_path):
+    # pythonfmu runs a slave file again with the __file__ of a deleted extraction: its
+    # bundle is that folder, and nothing above it joins the packages' search paths (a
+    # robotics/ beside the deleted folder's parent is someone else's).
+    import fmus
+    import robotics
+
+    (tmp_path / "robotics").mkdir()
+    gone = tmp_path / "extraction" / "resources"
+    assert fmus.own_bundle(str(gone / "coop_x.py")) == gone
+    assert str(tmp_path / "robotics") not in robotics.__path__

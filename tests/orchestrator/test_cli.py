@@ -108,13 +108,20 @@ def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, tes
     assert main(["run", str(folder), "--step-size", "0.1", "-o", str(fmu)]) == 1
     assert "one of its files: give another --output" in capsys.readouterr().err
     assert fmu.read_bytes() == fmu_bytes
-    # Another name of the same file (a hard link) is the same file.
-    for victim, source in ((ssp, ssp), (fmu, folder)):
-        link = tmp_path / f"link_{victim.name}.csv"
+    # Another name of the same file (a hard link) is the same file, also for a package
+    # given as its .ssd; an earlier run's CSV in the folder with a second name is not
+    # the package.
+    ssd = folder / "SystemStructure.ssd"
+    for victim, source in ((ssp, ssp), (fmu, folder), (fmu, ssd)):
+        link = tmp_path / f"link_{victim.name}_{source.name}.csv"
         os.link(victim, link)
         assert main(["run", str(source), "--step-size", "0.1", "-o", str(link)]) == 1
         assert "is the package" in capsys.readouterr().err
     assert ssp.read_bytes() == before and fmu.read_bytes() == fmu_bytes
+    old_csv = folder / "old.csv"
+    assert main(["run", str(folder), "--step-size", "0.1", "-o", str(old_csv)]) == 0
+    os.link(old_csv, tmp_path / "snapshot.csv")
+    assert main(["run", str(folder), "--step-size", "0.1", "-o", str(old_csv)]) == 0
     for _ in range(2):  # an earlier run's results in the folder may be replaced
         assert main(["run", str(folder), "--step-size", "0.1", "-o",
                      str(folder / "new.csv")]) == 0
@@ -135,12 +142,16 @@ def test_info_into_a_pipe_closed_early_ends_quietly(tmp_path, test_fmus):
     # `orchestrator info X | head -1`: the reader closes the pipe; no BrokenPipeError
     # traceback, the exit status of a process ended by SIGPIPE.
     ssp = integrator_chain(tmp_path, test_fmus)
-    info = subprocess.Popen([sys.executable, "-m", "orchestrator", "info", str(ssp)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    info.stdout.close()  # before it writes
-    err = info.stderr.read().decode()
-    assert info.wait(timeout=120) == 128 + signal.SIGPIPE, err
-    assert err == ""
+    for unbuffered in ("1", None):  # the error shows when it writes, or at the flush
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+        if unbuffered:
+            env["PYTHONUNBUFFERED"] = unbuffered
+        info = subprocess.Popen([sys.executable, "-m", "orchestrator", "info", str(ssp)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+        info.stdout.close()  # before it writes
+        err = info.stderr.read().decode()
+        assert info.wait(timeout=120) == 128 + signal.SIGPIPE, (unbuffered, err)
+        assert err == ""
 
 
 def test_validate_warns_about_unconnected_inputs(tmp_path, test_fmus, capsys):
@@ -182,6 +193,12 @@ def test_validate_checks_the_experiment_and_the_binaries_a_run_needs(tmp_path, t
                           **fmu})
     assert code == 1 and "step size must be a positive number of s, got 0.0" in err, err
     assert validate({"SystemStructure.ssd": w.ssd(system), **fmu})[0] == 0
+    # Too many steps is a run's problem (it may give --stop-time): a warning here.
+    code, err = validate({"SystemStructure.ssd": w.ssd(system, stop=3.2e7,
+                                                       step_annotation=1e-3), **fmu})
+    assert code == 0 and ("warning: the package's experiment, 3.2e+07 s at a step of "
+                          "0.001 s, is more than 1e+10 steps: a run needs --stop-time or "
+                          "--step-size") in err, err
     bare = w.copy_zip(test_fmus["Gain"], tmp_path / "Gain.fmu", lambda name, data:
                       None if name.startswith(f"binaries/{fmpy.platform}/") else data)
     code, err = validate({"SystemStructure.ssd": w.ssd(system, stop=1.0),
@@ -190,6 +207,23 @@ def test_validate_checks_the_experiment_and_the_binaries_a_run_needs(tmp_path, t
     assert (f"orchestrator validate: warning: component 'g': Gain.fmu has no binary for this "
             f"platform (binaries/{fmpy.platform}/Gain{fmpy.sharedLibraryExtension}): it "
             "cannot run here") in err
+
+
+def test_a_missing_binary_is_found_in_an_fmu_folder_too(tmp_path, test_fmus):
+    import fmpy
+
+    from orchestrator.build import missing_binary, read_model_info
+
+    model = read_model_info(test_fmus["Gain"])
+    folder = tmp_path / "Gain"
+    with zipfile.ZipFile(test_fmus["Gain"]) as archive:
+        archive.extractall(folder)
+    assert missing_binary(folder, model) is None
+    assert missing_binary(test_fmus["Gain"], model) is None
+    (folder / "binaries" / fmpy.platform / f"Gain{fmpy.sharedLibraryExtension}").unlink()
+    assert missing_binary(folder, model) == (
+        f"Gain has no binary for this platform (binaries/{fmpy.platform}/Gain"
+        f"{fmpy.sharedLibraryExtension}): it cannot run here")
 
 
 @pytest.mark.parametrize("command", ["run", "validate", "info"])

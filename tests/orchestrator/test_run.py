@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import warnings
 import zipfile
@@ -428,13 +429,28 @@ def test_a_python_fmu_whose_module_another_fmu_brought_is_refused(tmp_path, test
     with pytest.raises(SimulationError) as err:
         run(ssp, step_size=0.1)
     text = str(err.value)
-    assert text.startswith("component 'g100': ") and "Gain100.fmu: its Python module " \
-        "orch_gain (resources/orch_gain.py) differs from the module of that name this " \
-        "process imported before, from " in text, text
-    assert "Gain.fmu (extracted in " in text and "--place" in text
-    assert build.live_instance_count() == 0
+    # (the first component this process loaded Gain.fmu as: g1 here, or an earlier test's)
+    assert re.match(r"component 'g100' \(Gain100\.fmu\): its Python module orch_gain "
+                    r"\(resources/orch_gain\.py\) differs from the module of that name that "
+                    r"component '\w+' \(Gain\.fmu\) brought into this process before: ",
+                    text), text
+    assert "--place" in text and build.live_instance_count() == 0
     try:
         result = run(ssp, step_size=0.1, jobs=2, placement={"g100": 1})
     finally:
         parallel.close_idle_pools()  # its worker holds Gain100's module now
     assert result["g1.y"][-1] == 2.0 and result["g100.y"][-1] == 200.0
+
+
+def test_a_python_fmu_module_named_like_one_of_the_hosts_is_left_to_the_host(tmp_path,
+                                                                            test_fmus):
+    # A file resources/types.py (unused; the standard library's types is in every
+    # process) or one named like a module of the host is no clash: only modules another
+    # FMU brought in are compared.
+    extra = w.copy_zip(test_fmus["Gain"], tmp_path / "GainTypes.fmu", lambda name, data: data)
+    with zipfile.ZipFile(extra, "a") as archive:
+        archive.writestr("resources/types.py", "raise ImportError('never imported')\n")
+        archive.writestr("resources/sspwriter.py", "raise ImportError('never imported')\n")
+    comps = [("src", "Source", [OUT], [("b", "Real", 2.0)]), ("g", "GainTypes", [IN, OUT], [])]
+    ssp = package(tmp_path, {**test_fmus, "GainTypes": extra}, comps, [("src.y", "g.u")])
+    assert run(ssp, step_size=0.1)["g.y"][-1] == 2.0

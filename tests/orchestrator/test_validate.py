@@ -1,13 +1,14 @@
 """Validation and flattening (orchestrator.validate via loader.load): every problem, with
 its file:line, element, component and variable, collected into one error."""
 
+import math
 import re
 import shutil
 
 import pytest
 import sspwriter as w
 
-from orchestrator.errors import SystemStructureError
+from orchestrator.errors import SspWarning, SystemStructureError
 from orchestrator.loader import format_info, info, load
 
 R = "resources/"
@@ -88,6 +89,27 @@ def test_type_and_kind_mismatch_of_connectors(make_package):
         at(text, '<ssd:Connection ', 'Connection') + ": t.r_in: type mismatch: Real input "
         "connected from Integer t.i_out",
     ]
+
+
+def test_a_string_connection_is_refused_naming_where_it_is(make_package):
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "Typed.fmu", w.connector("s_out", "output", "String")),
+        w.component("b", R + "Typed.fmu", w.connector("s_in", "input", "String"))],
+        [w.connection("a.s_out", "b.s_in")]))
+    from orchestrator.build import read_model_info
+    from orchestrator.master import Master
+    from orchestrator.run import _Described
+
+    config = load(make_package({"SystemStructure.ssd": text}, fmus=["Typed"]))
+    models = {name: read_model_info(c.fmu) for name, c in config.components.items()}
+    try:
+        with pytest.raises(SystemStructureError) as err:
+            Master(config, _Described(models))
+    finally:
+        config.close()
+    assert err.value.problems == [
+        at(text, '<ssd:Connection ', 'Connection') + ": connection a.s_out -> b.s_in: "
+        "String connections are not supported"]
 
 
 def test_source_not_output_and_target_not_input(make_package):
@@ -223,14 +245,17 @@ def test_a_connector_unit_other_than_its_fmu_variables_is_converted_at_the_fmu(
     assert problem == (at(text, 'unit="s"', "Connector")
                        + ": a.y: connector unit 's' and the FMU variable's unit 'm': "
                        "incompatible units: unit 'm' (m) cannot be converted to 's' (s)")
-    # Said at the connector whether connected or not (a value given for it is in its
-    # unit), once however many connections go through it; an undefined unit too.
+    # Said at the connector, once however many connections go through it, out of an
+    # output or into an input; an undefined unit too. Unconnected, it is unused (a value
+    # bound or set is in the variable's unit): a warning.
     text = w.ssd(w.system("root", [
         w.component("a", R + "GainM.fmu", w.connector("y", "output", unit="s"),
                     w.connector("u", "input", unit="furlong")),
         w.component("b", R + "GainM.fmu", w.connector("u", "input")),
-        w.component("c", R + "GainM.fmu", w.connector("u", "input"))],
-        [w.connection("a.y", "b.u"), w.connection("a.y", "c.u")]), unit_defs=units)
+        w.component("c", R + "GainM.fmu", w.connector("u", "input")),
+        w.component("d", R + "GainM.fmu", w.connector("y", "output"))],
+        [w.connection("a.y", "b.u"), w.connection("a.y", "c.u"), w.connection("d.y", "a.u")]),
+        unit_defs=units)
     problems = problems_of(make_package, text, extra={R + "GainM.fmu": metres})
     assert problems == [
         at(text, 'unit="s"', "Connector") + ": a.y: connector unit 's' and the FMU "
@@ -239,6 +264,13 @@ def test_a_connector_unit_other_than_its_fmu_variables_is_converted_at_the_fmu(
         at(text, 'unit="furlong"', "Connector") + ": a.u: connector unit 'furlong' and "
         "the FMU variable's unit 'm': unit 'furlong' is not defined (neither in the SSD "
         "<Units> nor in the FMU's UnitDefinitions)"], problems
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainM.fmu", w.connector("u", "input", unit="s"))]),
+        unit_defs=units)
+    with pytest.warns(SspWarning, match=r"<Connector>: a\.u: connector unit 's' and the FMU "
+                                        r"variable's unit 'm': .* \(unused: the connector is "
+                                        r"not connected\)"):
+        load(make_package({"SystemStructure.ssd": text, R + "GainM.fmu": metres}))
 
 
 def test_two_variables_with_one_flattened_name_are_a_problem(make_package, test_fmus,
@@ -357,6 +389,40 @@ def test_one_unit_name_defined_differently_by_the_ssd_and_an_fmu(patch_md, make_
         [w.connection("a.y", "b.u")]), unit_defs=units)
     [c] = load(make_package({"SystemStructure.ssd": text, R + "GainC.fmu": fmu})).connections
     assert (c.factor, c.offset) == pytest.approx((1.0, 273.15))
+
+
+def test_unit_definitions_agree_to_the_digits_files_write(patch_md, make_package,
+                                                           test_fmus, tmp_path):
+    # The FMU writes deg as 0.0174532925199433 (15 digits), the SSD as pi/180 to 17: one
+    # unit, and deg -> rad converts.
+    fmu = _gain_fmu(patch_md, test_fmus, tmp_path, "GainDeg", {"y": "deg", "u": "rad"},
+                    {"deg": {"rad": "1", "factor": "0.0174532925199433"}, "rad": {"rad": "1"}})
+    units = w.units(("deg", {"rad": 1, "factor": repr(math.pi / 180)}), ("rad", {"rad": 1}))
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainDeg.fmu", w.connector("y", "output")),
+        w.component("b", R + "GainDeg.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u")]), unit_defs=units)
+    [c] = load(make_package({"SystemStructure.ssd": text, R + "GainDeg.fmu": fmu})).connections
+    assert c.factor == pytest.approx(math.pi / 180, rel=1e-14)
+
+
+def test_one_unit_name_defined_differently_by_two_fmus_at_one_connection(
+        patch_md, make_package, test_fmus, tmp_path):
+    # a's degC has the offset, b's not, and both ends say degC: no conversion is asked
+    # for, but the value would change meaning on the way (it passed as is).
+    a = _gain_fmu(patch_md, test_fmus, tmp_path, "GainC", {"y": "degC"},
+                  {"degC": {"K": "1", "offset": "273.15"}})
+    b = _gain_fmu(patch_md, test_fmus, tmp_path, "GainK", {"u": "degC"}, {"degC": {"K": "1"}})
+    text = w.ssd(w.system("root", [
+        w.component("a", R + "GainC.fmu", w.connector("y", "output")),
+        w.component("b", R + "GainK.fmu", w.connector("u", "input"))],
+        [w.connection("a.y", "b.u")]))
+    [problem] = problems_of(make_package, text, extra={R + "GainC.fmu": a,
+                                                       R + "GainK.fmu": b})
+    assert problem == (at(text, 'endElement="b"', "Connection") + ": a.y -> b.u: unit "
+                       "'degC' is defined twice, differently: SI value = 1 x value + 273.15 "
+                       "(K) in the UnitDefinitions of a's FMU, SI value = 1 x value + 0 (K) "
+                       "in the UnitDefinitions of b's FMU")
 
 
 def test_every_problem_is_reported_together(make_package):
