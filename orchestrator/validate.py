@@ -240,14 +240,8 @@ class Flat:
         tables = ((extra or {}, "the parameter set"), (self.doc.units, "the SSD <Units>"),
                   (component.units if component else {},
                    f"the UnitDefinitions of {component.name}'s FMU" if component else ""))
-        found = [(table[name], where) for table, where in tables if name in table]
-        if not found:
-            return None
-        known = [(u, where) for u, where in found if u.base]
-        for u, where in known[1:]:
-            if not u.same_as(known[0][0]):
-                raise UnitError(_two_definitions(name, known[0], (u, where)))
-        return known[0][0] if known else found[0][0]
+        return _one_definition(name, [(table[name], where) for table, where in tables
+                                      if name in table])
 
     def variable(self, key: Key) -> tuple[FlatComponent, ModelVariable] | None:
         """The FMU variable of a component key, None if unknown or unusable."""
@@ -675,22 +669,25 @@ def _endpoint_unit(flat: Flat, key: Key, connector: ConnectorDef | None) -> str 
     return variable_unit(found[1]) if found else None
 
 
-def _two_definitions(name: str, first: tuple[Unit, str], second: tuple[Unit, str]) -> str:
-    return (f"unit {name!r} is defined twice, differently: {first[0].describe()} in "
-            f"{first[1]}, {second[0].describe()} in {second[1]}")
+def _one_definition(name: str, found: list[tuple[Unit, str]]) -> Unit | None:
+    """The unit that the definitions ``found``, ``(unit, where it is defined)``, give
+    ``name``: those with a BaseUnit must agree (a UnitError names two that do not); a
+    name-only one stands when nothing else defines the name."""
+    known = [(u, where) for u, where in found if u.base]
+    for u, where in known[1:]:
+        if not u.same_as(known[0][0]):
+            raise UnitError(f"unit {name!r} is defined twice, differently: "
+                            f"{known[0][0].describe()} in {known[0][1]}, {u.describe()} in "
+                            f"{where}")
+    return known[0][0] if known else (found[0][0] if found else None)
 
 
 def _hop_unit(flat: Flat, name: str, comps: list[FlatComponent | None]) -> Unit | None:
     """The definition of unit ``name`` on a hop between ``comps`` (the SSD's, else the
     FMUs'); UnitError when they define it differently."""
-    found = [(u, c) for u, c in ((flat.unit(name, c), c) for c in comps + [None]) if u]
-    known = [(u, c) for u, c in found if u.base]
-    for u, c in known[1:]:
-        if not u.same_as(known[0][0]):
-            where = [f"the UnitDefinitions of {x.name}'s FMU" if x is not None
-                     else "the SSD <Units>" for x in (known[0][1], c)]
-            raise UnitError(_two_definitions(name, (known[0][0], where[0]), (u, where[1])))
-    return known[0][0] if known else (found[0][0] if found else None)
+    found = [(flat.unit(name, c), "the SSD <Units>" if c is None or name in flat.doc.units
+              else f"the UnitDefinitions of {c.name}'s FMU") for c in comps + [None]]
+    return _one_definition(name, [(u, where) for u, where in found if u is not None])
 
 
 def _same_name_conflict(flat: Flat, unit: str, keys: Sequence[Key]) -> str | None:
