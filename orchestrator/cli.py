@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 import signal
 import sys
 import threading
@@ -431,9 +430,7 @@ def entry() -> None:
         code = main()
         sys.stdout.flush()  # a closed pipe shows here for buffered output, not at exit
     except BrokenPipeError:  # `orchestrator info ... | head`: the reader has what it wanted
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # nothing left to fail at the exit's flush
-        code = 128 + signal.SIGPIPE
+        code = 128 + signal.SIGPIPE  # (exit_process's own flush ignores the closed pipe)
     exit_process(code)
 
 
