@@ -454,3 +454,24 @@ def test_a_python_fmu_module_named_like_one_of_the_hosts_is_left_to_the_host(tmp
     comps = [("src", "Source", [OUT], [("b", "Real", 2.0)]), ("g", "GainTypes", [IN, OUT], [])]
     ssp = package(tmp_path, {**test_fmus, "GainTypes": extra}, comps, [("src.y", "g.u")])
     assert run(ssp, step_size=0.1)["g.y"][-1] == 2.0
+
+
+def test_fmus_of_two_pythonfmu_versions_share_one_process(tmp_path, test_fmus):
+    # Each pythonfmu FMU bundles pythonfmu itself; FMUs built with different versions
+    # share the first one's in a process, as pythonfmu intends: no clash. (A fresh
+    # command line, so that the FMUs' bundled pythonfmu is the one imported.)
+    import subprocess
+    import sys
+
+    other = w.copy_zip(test_fmus["Gain"], tmp_path / "GainOther.fmu", lambda name, data:
+                       data + b"\n# another pythonfmu build\n"
+                       if name == "resources/pythonfmu/__init__.py" else data)
+    comps = [("src", "Source", [OUT], [("b", "Real", 2.0)]), ("g1", "Gain", [IN, OUT], []),
+             ("g2", "GainOther", [IN, OUT], [])]
+    ssp = package(tmp_path, {**test_fmus, "GainOther": other}, comps,
+                  [("src.y", "g1.u"), ("src.y", "g2.u")])
+    done = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(ssp),
+                           "--step-size", "0.1", "-o", str(tmp_path / "r.csv"), "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert read_csv(tmp_path / "r.csv")["g2.y"][-1] == 2.0
