@@ -241,6 +241,23 @@ def _compiled(signature: str, lines: list[str]) -> Callable:
     return namespace[signature.partition("(")[0]]
 
 
+class _GeneratorState(NamedTuple):
+    """A saved numpy random generator: the type and the state of its bit generator."""
+
+    kind: type
+    state: dict
+
+    def restore_into(self, slave, name: str) -> None:
+        """Put the saved stream back into ``slave.<name>``: into the generator there when
+        it has the same kind of bit generator (no new one seeded), else a new one."""
+        current = getattr(slave, name, None)
+        if not (isinstance(current, np.random.Generator)
+                and type(current.bit_generator) is self.kind):
+            current = np.random.Generator(self.kind())
+            setattr(slave, name, current)
+        current.bit_generator.state = copy.deepcopy(self.state)
+
+
 class CoopSlave(Fmi2Slave):
     """Base class of the project's FMUs: declaration helpers, feedthrough, state, logging.
 
@@ -794,11 +811,15 @@ class CoopSlave(Fmi2Slave):
 
     def _copy_state_value(self, name: str, value):
         """A copy of one state attribute: a declared vector (a list of floats, bools or
-        strings) by slicing, a shared one by reference, anything else (generators) deep."""
+        strings) by slicing, a shared one by reference, a numpy random generator as the
+        state of its bit generator (a deep copy of the generator costs some 90 us, its
+        state 2 us), anything else deep."""
         if type(value) is list and name in self._flat_names:
             return value[:]
         if name in self._shared_names:
             return value
+        if isinstance(value, np.random.Generator):
+            return _GeneratorState(type(value.bit_generator), value.bit_generator.state)
         return copy.deepcopy(value)
 
     def _get_fmu_state(self):
@@ -807,7 +828,10 @@ class CoopSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         for name, value in state.items():
-            setattr(self, name, self._copy_state_value(name, value))
+            if isinstance(value, _GeneratorState):
+                value.restore_into(self, name)
+            else:
+                setattr(self, name, self._copy_state_value(name, value))
         self._dirty = True
         self.parameters_version += 1
 

@@ -165,6 +165,18 @@ def test_noise_is_the_generator_stream_in_order_and_restored_with_the_state(py_s
         replay.append(s.vector("F_sensor", 6))
         assert s.slave.do_step(k * 1e-3, 1e-3)
     assert np.array(replay).tobytes() == np.array(got[replay_from:]).tobytes()
+    # The state restored into another instance (another seed, another generator) plays
+    # the same stream; the saved state is no live generator and stays reusable.
+    other = py_slave(BeamContact, {"seed": 5})
+    other.slave._set_fmu_state(state)
+    assert not isinstance(state["rng"], np.random.Generator)
+    again = []
+    for k in range(replay_from, n):
+        again.append(other.vector("F_sensor", 6))
+        assert other.slave.do_step(k * 1e-3, 1e-3)
+    assert np.array(again).tobytes() == np.array(got[replay_from:]).tobytes()
+    s.slave._set_fmu_state(state)
+    assert np.array_equal(s.vector("F_sensor", 6), got[replay_from])
 
 
 def test_zero_quaternion_refuses_the_step_naming_the_input(py_slave):
