@@ -61,7 +61,7 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
         For the FMUs' DefaultExperiment step sizes when the config has none.
     required : bool
         False: a stop time or step size that nothing gives is no error (``validate``: a
-        run gives them); it comes back as None, with 0 steps, and the values there are
+        run gives them); it comes back as None, with 0 steps, and the values it has
         are checked all the same; so is a run of more than :data:`MAX_STEPS` steps.
 
     Returns
