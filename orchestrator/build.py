@@ -506,19 +506,18 @@ _LOADED_FROM: dict[Path, str] = {}
 #: (an FMU's source file, a loaded module's file) found to be the same code, or the
 #: second not from an FMU.
 _SAME_SOURCE: set[tuple[Path, str]] = set()
-#: SHA-256 of a source file by path, size and modification time.
-_SOURCE_DIGESTS: dict[tuple[str, int, int], str] = {}
+#: SHA-256 of a source file of an FMU's folder, by path (extracted once per process).
+_SOURCE_DIGESTS: dict[str, str | None] = {}
 
 
 def _source_digest(path: str | Path) -> str | None:
-    try:
-        st = Path(path).stat()
-        key = (str(path), st.st_size, st.st_mtime_ns)
-        if key not in _SOURCE_DIGESTS:
+    key = str(path)
+    if key not in _SOURCE_DIGESTS:
+        try:
             _SOURCE_DIGESTS[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-        return _SOURCE_DIGESTS[key]
-    except OSError:
-        return None
+        except OSError:
+            _SOURCE_DIGESTS[key] = None
+    return _SOURCE_DIGESTS[key]
 
 
 def _python_sources(unzip_dir: Path) -> list[tuple[str, Path]]:

@@ -279,9 +279,9 @@ def _converted(flat: Flat, comp, value: float, unit: str, to_unit: str | None,
         # 200 N.mm would silently pass for 200 N.m; one of factor 1 and offset 0, or a
         # name no <Units> defines (unit="1", as other tools write it), is taken as is.
         if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
-            raise ValueError(f"the value is in {unit!r} (SI value = {u_from.factor:.12g} "
-                             f"x value + {u_from.offset:.12g}), but the variable declares "
-                             "no unit to convert it to: give the value in the FMU's own "
+            raise ValueError(f"the value is in {unit!r} ({u_from.describe()}), but the "
+                             "variable declares no unit to convert it to: give the value in "
+                             "the FMU's own "
                              "unit without a unit attribute, or declare the unit on the "
                              "component's connector")
         return value

@@ -95,15 +95,11 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
         if value is not None and not math.isfinite(value):
             raise ExperimentError(f"{where}: {label} time must be a finite number of s, "
                                   f"got {value}")
-    if stop is None or h is None:
-        if stop is not None and stop < t0:
-            raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
-        return float(t0), stop, h, 0  # type: ignore[return-value]  (required=False)
-    if stop < t0:
+    if stop is not None and stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
+    if stop is None or h is None or (not required and not (stop - t0) / h <= MAX_STEPS):
+        return float(t0), stop, h, 0  # type: ignore[return-value]  (required=False)
     steps = (stop - t0) / h
-    if not steps <= MAX_STEPS and not required:  # validate: a run may give other times
-        return float(t0), float(stop), float(h), 0
     if not steps <= MAX_STEPS:
         raise ExperimentError(f"{where}: {stop - t0:g} s at a step of {h:g} s is {steps:.3g} "
                               f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "

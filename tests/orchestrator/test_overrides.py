@@ -325,7 +325,7 @@ def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, t
     with pytest.raises(SystemStructureError) as caught:
         info(ssp, parameter_sets=[scaled])
     text = str(caught.value)
-    assert "ms.ssv:" in text and "src.a: the value is in 'ms' (SI value = 0.001 x value + 0)" \
+    assert "ms.ssv:" in text and "src.a: the value is in 'ms' (SI value = 0.001 x value + 0 (s))" \
         in text and "declares no unit" in text, text
     plain = ssv(tmp_path, "s.ssv", w.parameter("src.a", "Real", 250.0, unit="s"),
                 unit_defs=w.units(("s", {"s": "1"})))
