@@ -233,6 +233,23 @@ def test_bad_modified_pose_discards_the_step_naming_the_pose(open_fmu, q, values
     assert np.all(np.isfinite(fmu.vector("qd_ref", 6)))
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_nan_input_keeps_the_last_valid_references_and_discards_the_step(open_fmu, model):
+    """fmus/forcectl/README.md, Errors: read before the refused step, the outputs are the
+    last valid ones (the ones of the step before), never NaN."""
+    fmu = open_fmu(model).init(start_values())
+    fmu.step(H, 5)
+    before = fmu.vector("q_ref", 6) + fmu.vector("qd_ref", 6)
+    assert np.all(np.isfinite(before))
+    fmu.set({"F_sensor[2]": math.nan})
+    assert fmu.vector("q_ref", 6) + fmu.vector("qd_ref", 6) == before
+    with pytest.raises(FMICallException) as info:
+        fmu.step(H)
+    assert info.value.status == 2  # fmi2Discard
+    assert any("input F_sensor[2] = nan is not finite" in m for _, m in fmu.messages)
+    assert fmu.vector("q_ref", 6) + fmu.vector("qd_ref", 6) == before
+
+
 def test_bad_parameter_through_fmpy_is_fatal_and_named(open_fmu):
     fmu = open_fmu("Impedance")
     fmu.fmu.setupExperiment(startTime=0.0)
