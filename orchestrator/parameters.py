@@ -262,8 +262,11 @@ def _convert(flat: Flat, comp: FlatComponent, var: ModelVariable, pv_value: Valu
         return pv_value
     value = float(pv_value)
     to_unit = to_unit or variable_unit(var)
-    if unit and unit != to_unit and not suppress:
+    if unit and not suppress:
         try:
+            if unit == to_unit:  # no conversion, but one name must be one unit
+                flat.unit(unit, comp, pset.units)
+                return value
             return _converted(flat, comp, value, unit, to_unit, pset)
         except UnitError as exc:
             raise ValueError(str(exc)) from None
@@ -276,8 +279,14 @@ def _converted(flat: Flat, comp, value: float, unit: str, to_unit: str | None,
     u_from = flat.unit(unit, comp, pset.units)
     if not to_unit:
         # Nothing to convert to: a defined unit that scales (N.mm) is refused, else
-        # 200 N.mm would silently pass for 200 N.m; one of factor 1 and offset 0, or a
-        # name no <Units> defines (unit="1", as other tools write it), is taken as is.
+        # 200 N.mm would silently pass for 200 N.m, and so is a name nothing defines,
+        # whose scale is unknown; one of factor 1 and offset 0, or the undefined "1"
+        # (dimensionless, as other tools write it), is taken as is.
+        if u_from is None and unit != "1":
+            raise ValueError(f"unit {unit!r} is not defined (neither in the parameter set, "
+                             "the SSD <Units> nor the FMU's UnitDefinitions), and the "
+                             "variable declares no unit to convert it to: give the value "
+                             "in the FMU's own unit without a unit attribute")
         if u_from is not None and (u_from.factor, u_from.offset) != (1.0, 0.0):
             raise ValueError(f"the value is in {unit!r} ({u_from.describe()}), but the "
                              "variable declares no unit to convert it to: give the value in "

@@ -330,10 +330,34 @@ def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, t
     plain = ssv(tmp_path, "s.ssv", w.parameter("src.a", "Real", 250.0, unit="s"),
                 unit_defs=w.units(("s", {"s": "1"})))
     assert info(ssp, parameter_sets=[plain])["components"]["src"]["parameters"]["a"] == 250.0
-    # A unit no <Units> defines (unit="1", as other tools write it) converts nothing either.
-    for unit in ("1", "m"):
-        bare = ssv(tmp_path, "bare.ssv", w.parameter("src.a", "Real", 4.0, unit=unit))
-        assert info(ssp, parameter_sets=[bare])["components"]["src"]["parameters"]["a"] == 4.0
+    # The undefined "1" (dimensionless, as other tools write it) converts nothing either.
+    bare = ssv(tmp_path, "bare.ssv", w.parameter("src.a", "Real", 4.0, unit="1"))
+    assert info(ssp, parameter_sets=[bare])["components"]["src"]["parameters"]["a"] == 4.0
+    # Any other name nothing defines may scale (200 N.mm for 0.2 N.m): refused.
+    bare = ssv(tmp_path, "bare.ssv", w.parameter("src.a", "Real", 200.0, unit="N.mm"))
+    with pytest.raises(SystemStructureError) as caught:
+        info(ssp, parameter_sets=[bare])
+    text = str(caught.value)
+    assert "bare.ssv:" in text and "src.a" in text and "unit 'N.mm' is not defined" in text \
+        and "declares no unit" in text, text
+
+
+def test_an_ssv_unit_of_the_fmus_own_name_must_be_the_fmus_unit(tmp_path, test_fmus, c_fmu):
+    """An .ssv defining the FMU's unit name 'm' as something else (a km) is refused, naming
+    both definitions, though the names match and nothing is converted; the same
+    definition is taken."""
+    ssp = package(tmp_path, test_fmus, c_fmu)
+    unit = info(ssp)["components"]["c"]["units"]
+    var = next(name for name, u in unit.items() if u == "m")
+    other = ssv(tmp_path, "km.ssv", w.parameter(f"c.{var}", "Real", 8.0, unit="m"),
+                unit_defs=w.units(("m", {"m": "1", "factor": "1000"})))
+    with pytest.raises(SystemStructureError) as caught:
+        info(ssp, parameter_sets=[other])
+    text = str(caught.value)
+    assert "km.ssv:" in text and "unit 'm' is defined twice, differently" in text, text
+    same = ssv(tmp_path, "m.ssv", w.parameter(f"c.{var}", "Real", 8.0, unit="m"),
+               unit_defs=w.units(("m", {"m": "1"})))
+    assert info(ssp, parameter_sets=[same])["components"]["c"]["parameters"][var] == 8.0
 
 
 CELSIUS = w.units(("K", {"K": "1"}), ("degC", {"K": "1", "offset": "273.15"}),
