@@ -27,6 +27,7 @@ import atexit
 import ctypes
 import hashlib
 import itertools
+import re
 import shutil
 import sys
 import tempfile
@@ -65,7 +66,8 @@ MAX_FMU_UNPACKED_BYTES = 2 * 1024**3
 FMU_LIMITS = Limits(max_entries=100_000, max_entry_size=MAX_FMU_UNPACKED_BYTES,
                     max_total_size=MAX_FMU_UNPACKED_BYTES, ratio_threshold=64 * 2**20)
 
-#: Log messages kept per instance (the oldest are dropped).
+#: Log messages kept per instance: the first half and the last half of this many (see
+#: :class:`MessageLog`).
 MAX_LOG_MESSAGES = 1000
 
 #: numpy dtype of the value buffers of each FMI base type.
@@ -260,7 +262,59 @@ def extract_fmu(fmu: str | Path, directory: str | Path) -> Path:
 
 # --- logging ----------------------------------------------------------------------------
 
-_LOG_LISTS: dict[int, deque[str]] = {}
+class MessageLog:
+    """One instance's log lines, ``[fmi2Warning] name: text``: the first ``keep // 2`` and
+    the last ``keep - keep // 2`` are kept, and those in between counted by status. The
+    first show when trouble started, the last how the run ended.
+
+    Iterating gives the kept lines in order, with one line for the dropped ones where
+    they were: ``[dropped] contact: 6200 messages not kept (6200 fmi2Warning); the first
+    500 and the last 500 are`` (:func:`dropped_counts` reads it back).
+    """
+
+    def __init__(self, name: str = "", keep: int = MAX_LOG_MESSAGES):  # keep >= 2
+        self.name = name
+        self.head: list[str] = []
+        self._head_size = keep // 2
+        self.tail: deque[str] = deque(maxlen=keep - keep // 2)
+        #: Status name (``fmi2Warning``) -> lines not kept.
+        self.dropped: dict[str, int] = {}
+
+    def append(self, line: str) -> None:
+        if len(self.head) < self._head_size:
+            self.head.append(line)
+            return
+        if len(self.tail) == self.tail.maxlen:  # the oldest of the tail goes
+            status = self.tail[0][1:self.tail[0].find("]")]
+            self.dropped[status] = self.dropped.get(status, 0) + 1
+        self.tail.append(line)
+
+    def __iter__(self):
+        yield from self.head
+        if self.dropped:
+            n = sum(self.dropped.values())
+            by = ", ".join(f"{k} {v}" for k, v in sorted(self.dropped.items()))
+            yield (f"[dropped] {self.name}: {n} messages not kept ({by}); the first "
+                   f"{len(self.head)} and the last {len(self.tail)} are")
+        yield from self.tail
+
+    def __len__(self) -> int:
+        return len(self.head) + bool(self.dropped) + len(self.tail)
+
+
+_DROPPED = re.compile(r"(\w+) (\d+)")
+
+
+def dropped_counts(line: str) -> dict[str, int]:
+    """The counts by status of a ``[dropped]`` line of :class:`MessageLog` ({} for another
+    line)."""
+    if not line.startswith("[dropped]"):
+        return {}
+    counts = line[line.find("(") + 1:line.find(")")]
+    return {k: int(v) for k, v in _DROPPED.findall(counts)}
+
+
+_LOG_LISTS: dict[int, MessageLog] = {}
 _LOG_KEYS = itertools.count(1)
 #: Also called with each message line of our instances (see :func:`mirror_log`).
 _log_mirror: Callable[[str], None] | None = None
@@ -328,7 +382,7 @@ class FmuSlave:
     name: str
     model: ModelInfo
     fmu: FMU2Slave
-    messages: deque[str]
+    messages: MessageLog
     release_gil: bool = False
     _keep: list = field(default_factory=list, repr=False)
     _log_key: int = 0
@@ -350,7 +404,7 @@ class FmuSlave:
         logging_on : bool
             ``loggingOn`` argument of ``fmi2Instantiate``. On by default: pythonfmu
             forwards no message at all without it, not even its errors. The last
-            :data:`MAX_LOG_MESSAGES` messages are kept.
+            first and the last of its messages are kept (:class:`MessageLog`).
         release_gil : bool
             Release the GIL around the hot FMI calls (see the module docstring).
 
@@ -371,7 +425,7 @@ class FmuSlave:
                                   component=name)
         _LOADED_FROM.setdefault(Path(unzip_dir).resolve(),
                                 f"component {name!r} ({Path(model.source).name})")
-        messages: deque[str] = deque(maxlen=MAX_LOG_MESSAGES)
+        messages = MessageLog(name)
         key = next(_LOG_KEYS)
         _LOG_LISTS[key] = messages
         try:

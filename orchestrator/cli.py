@@ -251,7 +251,7 @@ def _run(args: argparse.Namespace) -> int:
             bar = None
         if not args.quiet:
             processes = f", {args.jobs} processes" if args.jobs > 1 else ""
-            n = len(_fmu_warnings(log))
+            n = _warning_count(_fmu_warnings(log))
             said = f", {n} FMU warning{'s' * (n != 1)}" if n else ""
             print(f"wrote {args.output} ({args.algorithm}{processes}, "
                   f"{time.perf_counter() - started:.2f} s{said})", flush=True)
@@ -271,8 +271,18 @@ MAX_PRINTED_MESSAGES = 20
 
 
 def _fmu_warnings(log: list[str]) -> list[str]:
-    """The FMUs' warnings and the teardown's problems (a failed fmi2Terminate)."""
-    return [line for line in log if line.startswith(("[fmi2Warning]", "[teardown]"))]
+    """The FMUs' warnings and the teardown's problems (a failed fmi2Terminate), and the
+    lines that count the messages an FMU's log did not keep."""
+    return [line for line in log
+            if line.startswith(("[fmi2Warning]", "[teardown]", "[dropped]"))]
+
+
+def _warning_count(lines: list[str]) -> int:
+    """How many warnings :func:`_fmu_warnings` stand for, those not kept included."""
+    from orchestrator.build import dropped_counts
+
+    return sum(dropped_counts(line).get("fmi2Warning", 0) if line.startswith("[dropped]")
+               else 1 for line in lines)
 
 
 def print_fmu_warnings(log: list[str], who: str = "orchestrator run") -> None:
@@ -282,9 +292,9 @@ def print_fmu_warnings(log: list[str], who: str = "orchestrator run") -> None:
     warnings_ = _fmu_warnings(log)
     for line in warnings_[:MAX_PRINTED_MESSAGES]:
         print(f"{who}: {line}", file=sys.stderr)
-    if len(warnings_) > MAX_PRINTED_MESSAGES:
-        print(f"{who}: ... and {len(warnings_) - MAX_PRINTED_MESSAGES} more FMU warnings",
-              file=sys.stderr)
+    more = _warning_count(warnings_[MAX_PRINTED_MESSAGES:])
+    if more:
+        print(f"{who}: ... and {more} more FMU warnings", file=sys.stderr)
 
 
 #: The signals :func:`stop_on_signals` received during the current command.

@@ -255,7 +255,8 @@ _QUIET = ("[fmi2OK]", "[fmi2Pending]")
 
 def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
     """Every slave's kept log lines of status fmi2Warning and above, component by
-    component (the last :data:`orchestrator.build.MAX_LOG_MESSAGES` of each)."""
+    component (the first and the last of each, with a ``[dropped]`` line counting the
+    others: :class:`orchestrator.build.MessageLog`)."""
     lines = []
     for slave in slaves.values():
         try:

@@ -93,6 +93,36 @@ def test_run_prints_the_fmus_warnings_and_counts_them(tmp_path, test_fmus, capsy
         "orchestrator run: ... and 2 more FMU warnings"]
 
 
+def test_a_flood_of_warnings_keeps_the_first_and_last_and_counts_them_all(tmp_path,
+                                                                          test_fmus, capsys):
+    """2500 warnings (one a step from t = 0.5 s, steps of 1 ms to 3 s) against the 1000 a
+    log keeps: the first printed is the first there was, the count is 2500, and the run's
+    log has the first 500, a line counting the 1500 not kept, and the last 500."""
+    from orchestrator.build import MAX_LOG_MESSAGES
+    from orchestrator.run import run
+
+    assert MAX_LOG_MESSAGES == 1000
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 3)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    assert main(["run", str(ssp), "--step-size", "0.001", "--stop-time", "3.0",
+                 "-o", str(tmp_path / "w.csv"), "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "2500 FMU warnings)" in captured.out
+    err = captured.err.splitlines()
+    assert err[0] == "orchestrator run: [fmi2Warning] f: Fail: warning at t = 0.5 s " \
+                     "(logStatusWarning)"
+    assert err[-1] == "orchestrator run: ... and 2480 more FMU warnings"
+    log: list[str] = []
+    run(ssp, step_size=0.001, stop_time=3.0, log=log)
+    assert len(log) == 1001
+    assert log[499].startswith("[fmi2Warning] f: Fail: warning at t = 0.999 s")
+    assert log[500] == ("[dropped] f: 1500 messages not kept (fmi2Warning 1500); the first "
+                        "500 and the last 500 are")
+    assert log[501].startswith("[fmi2Warning] f: Fail: warning at t = 2.5 s")
+    assert log[-1].startswith("[fmi2Warning] f: Fail: warning at t = 2.999 s")
+
+
 def test_the_results_file_may_not_replace_the_package_or_its_files(tmp_path, test_fmus,
                                                                    capsys):
     ssp = integrator_chain(tmp_path, test_fmus)
