@@ -21,7 +21,8 @@ from orchestrator.errors import Interrupted, PlacementError, SspError, SspWarnin
 EXPERIMENT_RULE = """\
 experiment rule: start time = --start-time, else the SSD DefaultExperiment startTime,
 else 0 s; stop time = --stop-time, else the SSD stopTime, else an error; step size =
---step-size, else the SSD (a stepSize attribute in a DefaultExperiment annotation, or
+--step-size, else the SSD (the stepSize of a FixedStepMaster element in an annotation
+of the DefaultExperiment or of the top-level system, as OMSimulator writes it, or
 libcosim's osp:FixedStepAlgorithm baseStepSize), else the smallest DefaultExperiment
 stepSize of the FMUs, else an error. The run makes the whole steps of h that end by
 stop (within 1e-9 h), t_k = start + k*h from an integer counter, then, when stop lies
@@ -150,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop time in s (default: SSD DefaultExperiment stopTime)")
     run.add_argument("--step-size", metavar="H", type=_positive_float, default=None,
                      help="communication step size in s (default: the SSD's annotation, "
-                          "a stepSize attribute or libcosim's baseStepSize, else the "
+                          "a FixedStepMaster stepSize or libcosim's baseStepSize, else the "
                           "smallest FMU DefaultExperiment stepSize)")
     run.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                      help="master algorithm (default: jacobi). jacobi: every FMU reads "

@@ -580,11 +580,15 @@ def _system(elem: etree._Element, display: str, problems: list[str]) -> SystemDe
 OSP_ANNOTATION = "com.opensimulationplatform"
 
 
-def _step_size(elem: etree._Element | None, display: str,
-               problems: list[str]) -> float | None:
+def _step_size(elem: etree._Element | None, display: str, problems: list[str],
+               ignored: list[str]) -> float | None:
     """The step size in ``elem``'s Annotations: the ``baseStepSize`` of an OSP
-    ``FixedStepAlgorithm``, else the first ``stepSize`` attribute on any element (the
-    ``FixedStepMaster`` of OMSimulator's annotation and of ours), in document order."""
+    ``FixedStepAlgorithm``, else the ``stepSize`` of the first ``FixedStepMaster`` element
+    (OMSimulator's and ours) of any annotation, in document order.
+
+    Another element's ``stepSize`` means what its annotation type says (a plot's grid, a
+    solver's step: SSP 1.0, ``ssc:Annotation/@type``): it is not read, and a warning into
+    ``ignored`` names it."""
     if elem is None:
         return None
     annotations = elem.find("ssc:Annotations", NS)
@@ -592,17 +596,26 @@ def _step_size(elem: etree._Element | None, display: str,
         annotations = elem.find("ssd:Annotations", NS)
     if annotations is None:
         return None
+    found = None
     for annotation in annotations.iterchildren("{*}Annotation"):
         osp = annotation.get("type") == OSP_ANNOTATION
         for node in annotation.iter():
             if not isinstance(node.tag, str):
                 continue
-            if osp and etree.QName(node).localname == "FixedStepAlgorithm" \
+            local = etree.QName(node).localname
+            if found is None and osp and local == "FixedStepAlgorithm" \
                     and node.get("baseStepSize") is not None:
-                return _finite(node, "baseStepSize", display, problems)
-            if node.get("stepSize") is not None:
-                return _finite(node, "stepSize", display, problems)
-    return None
+                found = _finite(node, "baseStepSize", display, problems)
+            elif node.get("stepSize") is None:
+                continue
+            elif found is None and local == "FixedStepMaster":
+                found = _finite(node, "stepSize", display, problems)
+            elif local != "FixedStepMaster":
+                ignored.append(f"{_loc(display, node)}: its stepSize, in an annotation of "
+                               f"type {annotation.get('type')!r}, is not read as the step "
+                               "size (only a FixedStepMaster's stepSize and OSP's "
+                               "FixedStepAlgorithm baseStepSize are)")
+    return found
 
 
 #: The orchestrator's own annotation (``ssc:Annotation type=...``) of a top-level System:
@@ -668,9 +681,10 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
     The step size comes from an ``ssc:Annotation`` of the ``DefaultExperiment``, else
     of the top-level ``System`` (:func:`_step_size`): the ``baseStepSize`` of the
     ``osp:FixedStepAlgorithm`` that libcosim reads (type ``com.opensimulationplatform``),
-    or the first ``stepSize`` attribute on any element (e.g.
+    or the ``stepSize`` of the first ``FixedStepMaster`` element (e.g.
     ``<ssc:Annotation type="org.example"><x:FixedStepMaster stepSize="0.01"/>``, the
-    shape OMSimulator writes); None otherwise.
+    shape OMSimulator writes); None otherwise. Other ``stepSize`` attributes are
+    warnings, not read.
 
     Parameters
     ----------
@@ -707,9 +721,10 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
         experiment = DefaultExperimentDef(
             _finite(exp, "startTime", display, problems),
             _finite(exp, "stopTime", display, problems),
-            _step_size(exp, display, problems), _loc(display, exp))
+            _step_size(exp, display, problems, tolerated), _loc(display, exp))
+    system_step = _step_size(system_elem, display, problems, tolerated)
     if experiment.step_size is None:
-        experiment.step_size = _step_size(system_elem, display, problems)
+        experiment.step_size = system_step
     for dictionaries in system_elem.iter(f"{{{SSD}}}SignalDictionaries"):
         # Inert without a SignalDictionaryReference, which is refused (_system).
         tolerated.append(f"{display}:{dictionaries.sourceline}: <ssd:SignalDictionaries> "

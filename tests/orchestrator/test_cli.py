@@ -26,7 +26,7 @@ def test_help_documents_every_run_option_with_units_and_defaults(capsys):
     for option in ("--ssd", "--start-time", "--stop-time", "--step-size", "--algorithm",
                    "--loop", "--output", "--record", "--no-progress", "--quiet"):
         assert option in text
-    assert "step size in s (default: the SSD's annotation, a stepSize attribute or " \
+    assert "step size in s (default: the SSD's annotation, a FixedStepMaster stepSize or " \
            "libcosim's baseStepSize, else the smallest FMU DefaultExperiment" in text
     assert "stop time in s (default: SSD DefaultExperiment stopTime)" in text
     assert "(default: jacobi)" in text and "(default: results.csv)" in text

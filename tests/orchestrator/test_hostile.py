@@ -36,7 +36,7 @@ def source_package(tmp_path: Path, test_fmus, *, start="0", stop="1.0", step="0.
     text = w.ssd(w.system("top", comps)).replace(
         "</ssd:SystemStructureDescription>",
         f'<ssd:DefaultExperiment startTime="{start}" stopTime="{stop}"><ssd:Annotations>'
-        f'<ssc:Annotation type="org.example"><x:M xmlns:x="urn:x" stepSize="{step}"/>'
+        f'<ssc:Annotation type="org.example"><x:FixedStepMaster xmlns:x="urn:x" stepSize="{step}"/>'
         "</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>"
         "</ssd:SystemStructureDescription>")
     files = {"SystemStructure.ssd": text,
@@ -73,8 +73,8 @@ def test_non_finite_default_experiment_is_named(tmp_path, test_fmus, attr, value
 @pytest.mark.parametrize("step", ["abc", ""])
 def test_non_numeric_step_size_annotation_is_named(tmp_path, test_fmus, step):
     ssp = source_package(tmp_path, test_fmus, step=step)
-    with pytest.raises(SystemStructureError, match=rf"<M>: stepSize = '{step}' is not a "
-                                                   "finite number"):
+    with pytest.raises(SystemStructureError,
+                       match=rf"<FixedStepMaster>: stepSize = '{step}' is not a finite number"):
         load(ssp)
 
 

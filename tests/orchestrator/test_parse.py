@@ -224,6 +224,27 @@ def test_step_size_annotation_on_the_system(tmp_path):
     assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.002
 
 
+def test_a_step_size_attribute_of_another_annotation_is_not_the_step_size(tmp_path):
+    """A plot's stepSize (its own annotation type) is not the communication step: not
+    read, and a warning names the element and the type; the FixedStepMaster of another
+    annotation after it still is."""
+    annotations = ('<ssd:Annotations>\n<ssc:Annotation type="com.example.plotting">\n'
+                   '<x:Plot xmlns:x="urn:x" stepSize="5" title="output grid"/>\n'
+                   '</ssc:Annotation>\n</ssd:Annotations>\n')
+    text = w.ssd(w.system("root", [], annotations=annotations))
+    doc = read_ssd(write(tmp_path, text), "x.ssd")
+    assert doc.experiment.step_size is None
+    line = w.line_of(text, "<x:Plot")
+    assert doc.warnings == [
+        f"x.ssd:{line} <Plot>: its stepSize, in an annotation of type "
+        "'com.example.plotting', is not read as the step size (only a FixedStepMaster's "
+        "stepSize and OSP's FixedStepAlgorithm baseStepSize are)"]
+    master = ('<ssc:Annotation type="org.example.master"><FixedStepMaster '
+              'stepSize="0.002"/></ssc:Annotation>\n</ssd:Annotations>')
+    text = text.replace("</ssd:Annotations>", master, 1)
+    assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.002
+
+
 def test_step_size_of_an_osp_fixed_step_algorithm(tmp_path):
     # As libcosim writes and reads it (its ssp_parser: DefaultExperiment annotation of
     # type com.opensimulationplatform, osp:Algorithm/osp:FixedStepAlgorithm).
