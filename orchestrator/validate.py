@@ -904,6 +904,8 @@ def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
                                 f"of {types}")
             return None
     table = {}
+    dst_names = {v: n for n, v in dst.items()}
+    renamed = []  # items whose value names another item of the target type
     for name, value in src.items():
         current = value
         for m, where in maps:
@@ -923,6 +925,13 @@ def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
             return None
         if current != value:
             table[value] = current
+        elif dst_names.get(current) != name:
+            renamed.append(f"{name} ({value}) arrives as {dst_names[current]}")
+    if renamed:
+        flat.warnings.append(
+            f"{loc}: {end_name}: Enumeration values pass by value from {src_type.name} to "
+            f"{dst_type.name}, whose items differ: {', '.join(renamed)} (an "
+            "EnumerationMappingTransformation maps items by name)")
     return table
 
 

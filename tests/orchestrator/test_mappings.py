@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import io
 import re
+import warnings
 import zipfile
 
 import numpy as np
 import pytest
 import sspwriter as w
 
-from orchestrator.errors import SystemStructureError
+from orchestrator.errors import SspWarning, SystemStructureError
 from orchestrator.loader import info
 from orchestrator.run import run
 
@@ -86,21 +87,22 @@ def test_a_boolean_map_inverts_a_signal(tmp_path, test_fmus, c_fmu):
     assert (result["c.b_out"] == 0).all() and (result["t.b_out"] == 1).all()
 
 
-def _enumerated_typed(fmu) -> bytes:
+def _enumerated_typed(fmu, type_name="Mode", items=(("low", 1), ("high", 2), ("off", 7)),
+                      ) -> bytes:
     """Typed with i_in and i_out of the enumeration Mode (low 1, high 2, off 7)."""
+    listed = "".join(f'<Item name="{n}" value="{v}"/>' for n, v in items)
     out = io.BytesIO()
     with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item)
             if item.filename == "modelDescription.xml":
                 md = data.decode().replace(
-                    "<LogCategories>", '<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
-                    '<Item name="low" value="1"/><Item name="high" value="2"/>'
-                    '<Item name="off" value="7"/></Enumeration></SimpleType>'
+                    "<LogCategories>", f'<TypeDefinitions><SimpleType name="{type_name}">'
+                    f"<Enumeration>{listed}</Enumeration></SimpleType>"
                     "</TypeDefinitions>\n<LogCategories>", 1)
                 for var in ("i_in", "i_out"):
                     md = re.sub(rf'(name="{var}"[^>]*>\s*)<Integer([^/]*)/>',
-                                r'\1<Enumeration declaredType="Mode"\2/>', md)
+                                rf'\1<Enumeration declaredType="{type_name}"\2/>', md)
                 data = md.encode()
             zout.writestr(item, data)
     return out.getvalue()
@@ -143,6 +145,40 @@ def test_an_enumeration_map_works_on_item_names(tmp_path, test_fmus, offset, exp
     result = run(ssp, algorithm="gauss-seidel")
     assert (result["t1.i_out"] == offset).all()
     assert (result["t2.i_out"] == expected).all()  # t2's offset is 0
+
+
+def test_an_enumeration_connected_to_another_type_by_value_is_a_warning(tmp_path,
+                                                                        test_fmus):
+    """Mode (low 1, high 2, off 7) into Level (off 1, low 2, high 7): by value, every item
+    arrives as another: a warning lists them (SSP maps enumerations by item name); an
+    EnumerationMappingTransformation by name passes the items, with no warning."""
+    level = tmp_path / "Level.fmu"
+    level.write_bytes(_enumerated_typed(test_fmus["Typed"], "Level",
+                                        (("off", 1), ("low", 2), ("high", 7))))
+    t2 = w.component("t2", "resources/L.fmu", w.connector("i_in", "input", None),
+                     w.connector("i_out", "output", None))
+
+    def package(transformation=""):
+        text = w.ssd(w.system("top", [typed_enum("t1", with_offset(2)), t2],
+                              [w.connection("t1.i_out", "t2.i_in", transformation)]),
+                     stop=0.2, step_annotation=0.1)
+        return w.write_ssp(tmp_path / "e.ssp", {"SystemStructure.ssd": text,
+                                                **enum_fmu(tmp_path, test_fmus),
+                                                "resources/L.fmu": level})
+
+    with pytest.warns(SspWarning) as caught:
+        result = run(package(), algorithm="gauss-seidel")
+    said = [str(c.message) for c in caught if "pass by value" in str(c.message)]
+    assert len(said) == 1 and "t2.i_in: Enumeration values pass by value from Mode to " \
+        "Level, whose items differ: low (1) arrives as off, high (2) arrives as low, off " \
+        "(7) arrives as high" in said[0], said
+    assert (result["t2.i_out"] == 2).all()  # high of Mode, low of Level
+    by_name = w.value_map("Enumeration", [(n, n) for n in ("low", "high", "off")])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run(package(by_name), algorithm="gauss-seidel")
+    assert not [c for c in caught if "pass by value" in str(c.message)]
+    assert (result["t2.i_out"] == 7).all()  # high of Level
 
 
 def test_maps_that_do_not_fit_are_named(tmp_path, test_fmus, c_fmu):
