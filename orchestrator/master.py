@@ -42,8 +42,10 @@ are set and their outputs read again until the largest change of an input is bel
 
 Initialization (FMI 2.0 section 4.2.4): ``fmi2SetupExperiment``, parameter values,
 ``fmi2EnterInitializationMode``, then every output is read and the inputs set from
-them pass after pass in Gauss-Seidel order until no input changes (the first pass
-settles any feedthrough chain in dependency order), ``fmi2ExitInitializationMode``,
+them pass after pass in Gauss-Seidel order until a pass changes no output (the first
+pass settles any feedthrough chain in dependency order; a loop that only
+initialization mode has, through the FMUs' InitialUnknowns, is iterated the same way),
+``fmi2ExitInitializationMode``,
 outputs read again. An unconnected input is never set: it keeps the start value of
 its modelDescription.
 
@@ -666,18 +668,23 @@ class Master:
         for port in self._ports.values():
             if port.getter is not None:
                 self._check(port.name, port.get_name, port.getter, time=t)
+        # Pass after pass until a pass changes no output read: then the inputs it set,
+        # which come from those outputs, are the ones the next pass would set. (Not the
+        # inputs: an input read in place from the value buffer has no copy to compare,
+        # and the FMUs' dependencies in initialization mode, their InitialUnknowns, may
+        # differ from those of the steps that ordered the passes.)
         order = [self._ports[n] for group in self.groups for n in group]
+        buffers = list(self.values.values())
         for _ in range(self.max_iterations):
-            change = 0.0
+            before = [v.copy() for v in buffers]
             for port in order:
-                before = [v.copy() for v in port.inputs]
                 self._transfer(port, t)
-                change = max(change, _change(before, port.inputs))
+            change = _change(before, buffers)
             if change <= self.tolerance:
                 break
         else:
             raise SimulationError(f"initialization of {self.config.name!r} reached no fixed "
-                                  f"point in {self.max_iterations} passes (largest input "
+                                  f"point in {self.max_iterations} passes (largest output "
                                   f"change {change:.3g})", time=t)
         for name, slave in self.slaves.items():
             self._check(name, "fmi2ExitInitializationMode", slave.exit_initialization_mode,
@@ -1255,10 +1262,15 @@ def _fill_real(row: np.ndarray, tail: np.ndarray, values: np.ndarray, indices: n
 
 
 def _change(before: list[np.ndarray], after: list[np.ndarray]) -> float:
-    """Largest ``|after - before| / (1 + |after|)`` over the buffers."""
+    """Largest ``|after - before| / (1 + |after|)`` over the buffers; a value that stays
+    the same (NaN or infinite included) has not changed."""
     largest = 0.0
     for a, b in zip(before, after, strict=True):
         if len(a):
-            diff = np.abs(b.astype(float) - a) / (1.0 + np.abs(b.astype(float)))
-            largest = max(largest, float(diff.max()))
+            x, y = a.astype(float), b.astype(float)
+            with np.errstate(invalid="ignore"):
+                diff = np.abs(y - x) / (1.0 + np.abs(y))
+            same = (x == y) | (np.isnan(x) & np.isnan(y))
+            diff[same] = 0.0
+            largest = max(largest, float(np.nan_to_num(diff, nan=np.inf).max()))
     return largest

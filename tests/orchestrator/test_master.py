@@ -195,6 +195,46 @@ def test_loop_with_one_delay_runs(algorithm):
     np.testing.assert_allclose(result["d.y"], expected, rtol=1e-14)
 
 
+class SteadyDelay(MockSlave):
+    """``y(t_k+1) = u(t_k)``, initialized in steady state: in initialization mode ``y = u``
+    (an FMU's InitialUnknowns may say so while its Outputs declare no feedthrough)."""
+
+    def __init__(self, name: str):
+        self.initializing = False
+        super().__init__(name, inputs={"u": 0.0}, outputs={"y": 0.0},
+                         step=lambda v, t, h: v.__setitem__("y", v["u"]),
+                         compute=self._follow)
+
+    def _follow(self, v):
+        if self.initializing:
+            v["y"] = v["u"]
+
+    def enter_initialization_mode(self):
+        self.initializing = True
+        return super().enter_initialization_mode()
+
+    def exit_initialization_mode(self):
+        self.initializing = False
+        return super().exit_initialization_mode()
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_loop_of_initialization_mode_only_is_iterated_to_its_fixed_point(algorithm):
+    # a.y = 1 + 0.5*a.u, a.u = d.y; d.y = d.u = a.y in initialization mode: a = d = 2
+    # from t0 on (the steps keep it: d.y(t_k+1) = a.y(t_k) = 2). Both inputs are read in
+    # place from the value buffer: the passes must go on until no output changes.
+    def compute_a(v):
+        v["y"] = 1.0 + 0.5 * v["u"]
+    slaves = {"d": SteadyDelay("d"),
+              "a": MockSlave("a", inputs={"u": 0.0}, outputs={"y": 0.0},
+                             compute=compute_a, feedthrough={"y": ("u",)})}
+    config = system(slaves, [("a.y", "d.u"), ("d.y", "a.u")])
+    result = simulate_system(config, slaves, stop_time=0.3, step_size=0.1,
+                             algorithm=algorithm)
+    np.testing.assert_allclose(result["a.y"], 2.0, rtol=1e-9)
+    np.testing.assert_allclose(result["d.y"], 2.0, rtol=1e-9)
+
+
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_failure_names_component_time_log_keeps_rows_and_frees_all(tmp_path, algorithm):
     slaves, links = chain(1)
