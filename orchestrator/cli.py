@@ -159,7 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "gauss-seidel: FMUs in dependency order read the newest outputs")
     run.add_argument("--loop", choices=("error", "iterate"), default="error",
                      help="algebraic loops (cycles of direct feedthrough): report them "
-                          "(default) or solve them by fixed-point iteration")
+                          "(default) or solve them by fixed-point iteration: at "
+                          "initialization, and with gauss-seidel also after every step "
+                          "(jacobi delays every connection by a step, so its steps keep "
+                          "that delay in a loop too)")
     run.add_argument("--output", "-o", metavar="CSV", default="results.csv",
                      help="results CSV file, written while running (default: results.csv)")
     run.add_argument("--record", metavar="PATTERN", nargs="+", default=None,
