@@ -19,8 +19,12 @@ integer counter, so that no rounding accumulates over the steps). ``fmi2DoStep``
 ``t_k`` and the step size ``t_k+1 - t_k``, as fmpy and libcosim pass it: FMI 2.0 (4.2.2)
 has the slave integrate up to ``t_k + h_k``, which must be the next communication point,
 and ``t_k + h_k`` is ``t_k+1``: exactly wherever the difference is exact (Sterbenz's
-lemma, ``t_k+1 / 2 <= t_k``, and trivially from 0: every step of a run from ``t0 = 0``),
-to rounding elsewhere. With ``h_k = h`` the step would end an ulp short of the next
+lemma, ``t_k+1 / 2 <= t_k``, and trivially from 0: every step of a run from ``t0 = 0``).
+Where it is not (the first steps from a negative start), no double may give the sum
+(every sum a tie that rounds away from it): the step then ends at the sum ``t_k +
+h_k``, an ulp off the grid, and the next one starts there, so that each step starts
+where the last one ended as FMI 2.0 has it; no error accumulates, as the point after is
+``t0 + (k+1) h`` again. With ``h_k = h`` the step would end an ulp short of the next
 point (``9*0.3 + 0.3`` is below ``3.0``) and an FMU's event at exactly ``3.0 s`` fell into
 the step after. ``h_k`` differs from ``h`` in its last bits only; a stop time between two
 grid points gets a last, shorter step (``end_time`` of :meth:`Master.simulate`).
@@ -351,6 +355,7 @@ class Master:
         self.slaves = dict(slaves)
         self.timing: dict[str, float] | None = {} if timing else None
         self.steps_done = 0
+        self._t_end = 0.0  # where the last step ended (simulate)
         self.algorithm = algorithm
         self.loop = loop
         self.tolerance = tolerance
@@ -876,6 +881,7 @@ class Master:
         self.steps_done = 0
         try:
             end = start_time + n_steps * step_size if end_time is None else end_time
+            self._t_end = start_time
             return self._simulate(start_time, step_size, n_steps, observe, progress, end)
         except SimulationError as exc:
             if exc.time is not None and not isinstance(exc, Interrupted):
@@ -923,15 +929,15 @@ class Master:
         gathers, setters, steppers, getters = self._jacobi
         fill = self._fill_row
         names = self._names
-        t = t0 + k0 * h
+        t = self._t_end  # where the last step ended: t0 + k0*h, to an ulp
         f = None
         try:
             for k in range(k0, k1):
-                t = t0 + k * h
                 t_next = t0 + (k + 1) * h
                 if t_next > end:  # a last step cut short
                     t_next = end
-                dt = t_next - t  # exact: the step ends at t_next (module docstring)
+                dt = t_next - t
+                t_next = t + dt  # where the FMU ends the step (module docstring)
                 for f in gathers:
                     f()
                 for f in setters:
@@ -947,6 +953,7 @@ class Master:
                     if status > 1:
                         self._fail_call(f, status, t_next)
                 row = fill(t_next)
+                self._t_end = t = t_next
                 for f in observe:
                     f(row)
         except SimulationError:
@@ -1070,8 +1077,10 @@ class Master:
         pending = None  # the row of the last step done, not recorded yet
         try:
             for k in range(k0, k1):
-                t = t0 + k * h
-                dt = min(t0 + (k + 1) * h, end) - t  # exact (module docstring)
+                t = self._t_end  # where the last step ended: t0 + k*h, to an ulp
+                t_next = min(t0 + (k + 1) * h, end)
+                dt = t_next - t
+                t_next = t + dt  # where the FMU ends the step (module docstring)
                 gathers, setters, steppers, getters, fill = steps[k & 1]
                 command = STEP_B if k & 1 else STEP
                 for worker, _, _ in workers:
@@ -1121,10 +1130,11 @@ class Master:
                 if failures:
                     return failures
                 pending = k + 1
+                self._t_end = t_next
                 self._steps_run += 1
         finally:
             if pending is not None:  # the buffer step pending - 1 wrote, read by no step
-                row = steps[pending & 1].fill(min(t0 + pending * h, end))
+                row = steps[pending & 1].fill(self._t_end)
                 for f in observe:
                     f(row)
         return []
@@ -1133,15 +1143,15 @@ class Master:
                           end: float) -> None:
         stages = self._gauss_seidel
         fill = self._fill_row
-        t = t0 + k0 * h
+        t = self._t_end  # where the last step ended: t0 + k0*h, to an ulp
         stage = None
         try:
             for k in range(k0, k1):
-                t = t0 + k * h
                 t_next = t0 + (k + 1) * h
                 if t_next > end:  # a last step cut short
                     t_next = end
-                dt = t_next - t  # exact (module docstring)
+                dt = t_next - t
+                t_next = t + dt  # where the FMU ends the step (module docstring)
                 for stage in stages:
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:
@@ -1159,6 +1169,7 @@ class Master:
                             self._fail_call(getter, status, t_next)
                 stage = None
                 row = fill(t_next)
+                self._t_end = t = t_next
                 for f in observe:
                     f(row)
         except SimulationError:

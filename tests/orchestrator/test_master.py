@@ -79,6 +79,28 @@ def test_time_comes_from_an_integer_counter():
     assert slaves["i1"].step_times == [k * 0.1 for k in range(10)]
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_each_step_starts_where_the_last_one_ended_on_a_grid_from_a_negative_start(
+        algorithm):
+    """From t0 < 0, t_2 - t_1 is rounded here and no double h makes t_1 + h = t_2 (every
+    sum is a tie that rounds away from it): a strict FMU refused the step from t_2 after
+    one that ended at t_1 + h. Each step now starts where the last one ended, as the
+    FMU computes it (t + h), and every row time is within an ulp of t0 + k h."""
+    t0, h = -0.007613704208614323, 0.25044804837233436
+    t1, t2 = t0 + h, t0 + 2 * h
+    assert t1 + (t2 - t1) != t2  # the case is the rounded one
+    calls = []
+    slave = MockSlave("c", outputs={"y": 0.0}, step=lambda v, t, dt: calls.append((t, dt)))
+    result = simulate_system(system({"c": slave}, []), {"c": slave}, start_time=t0,
+                             stop_time=1.0, step_size=h, algorithm=algorithm)
+    times = result["time"].tolist()
+    assert [t for t, _ in calls] == times[:-1]
+    assert [t + dt for t, dt in calls] == times[1:]
+    assert [abs(t - (t0 + k * h)) <= math.ulp(t) for k, t in enumerate(times[:-1])] \
+        == [True] * (len(times) - 1)
+    assert times[-1] == 1.0 and times[2] != t2
+
+
 def test_an_end_time_outside_the_last_step_is_refused():
     slaves, links = chain(1)
     config = system(slaves, links)
