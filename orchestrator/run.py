@@ -72,7 +72,8 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     ------
     ExperimentError
         Missing stop time or step size, a time that is no finite number,
-        ``step_size <= 0``, ``stop < start``, or more than :data:`MAX_STEPS` steps.
+        ``step_size <= 0`` or below the resolution of the times (two ulps), ``stop <
+        start``, or more than :data:`MAX_STEPS` steps.
     """
     where = config.source or config.name
     t0 = start_time if start_time is not None else (config.experiment.start_time or 0.0)
@@ -97,6 +98,15 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                                   f"got {value}")
     if stop is not None and stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
+    if h is not None:
+        # Points t0 + k h a step apart must be distinct doubles (else a step is empty or
+        # goes back); two ulps of the largest time keep them increasing.
+        resolution = 2.0 * math.ulp(max(abs(t0), abs(stop) if stop is not None else 0.0))
+        if not h > resolution:
+            raise ExperimentError(f"{where}: step size {h:g} s is below the time resolution "
+                                  f"of doubles at {max(abs(t0), abs(stop or 0.0)):g} s "
+                                  f"({resolution:.3g} s): the communication points would "
+                                  "not increase")
     if stop is None or h is None or (not required and not (stop - t0) / h <= MAX_STEPS):
         return float(t0), stop, h, 0  # type: ignore[return-value]  (required=False)
     steps = (stop - t0) / h

@@ -330,6 +330,12 @@ def test_experiment_rule_and_errors():
         resolve_experiment(config, stop_time=1.0)
     with pytest.raises(Exception, match=r"step size must be a positive number of s, got -1"):
         resolve_experiment(config, stop_time=1.0, step_size=-1.0)
+    # 1e-8 s at 1e9 s, where doubles are 1.2e-7 s apart: the points would not increase.
+    with pytest.raises(Exception, match=r"step size 1e-08 s is below the time resolution of "
+                                        r"doubles at 1e\+09 s \(2\.38e-07 s\)"):
+        resolve_experiment(config, start_time=1e9, stop_time=1e9 + 1e-6, step_size=1e-8)
+    assert resolve_experiment(config, start_time=1e9, stop_time=1e9 + 1e-5,
+                              step_size=1e-6)[3] == 10
 
 
 def test_type_mismatch_and_unknown_variable_are_structure_errors():
