@@ -45,13 +45,13 @@ are set and their outputs read again until the largest change of an input is bel
 ``fmi2Get*`` after ``fmi2Set*``, as FMI 2.0 allows.
 
 Initialization (FMI 2.0 section 4.2.4): ``fmi2SetupExperiment``, parameter values,
-``fmi2EnterInitializationMode``, then every output is read and the inputs set from
-them pass after pass in Gauss-Seidel order until a pass changes no output (the first
-pass settles any feedthrough chain in dependency order; a loop that only
-initialization mode has, through the FMUs' InitialUnknowns, is iterated the same way),
-``fmi2ExitInitializationMode``,
-outputs read again. An unconnected input is never set: it keeps the start value of
-its modelDescription.
+``fmi2EnterInitializationMode``, the start values the package binds to inputs, then
+every output is read and the inputs set from them pass after pass in Gauss-Seidel order
+until a pass changes no output (the first pass settles any feedthrough chain in
+dependency order; a loop that only initialization mode has, through the FMUs'
+InitialUnknowns, is iterated the same way), ``fmi2ExitInitializationMode``, outputs
+read again. An unconnected input no binding sets keeps the start value of its
+modelDescription.
 
 A status above ``fmi2Warning`` or an exception ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming the component, the FMI function,
@@ -656,20 +656,15 @@ class Master:
         for name, slave in self.slaves.items():
             self._check(name, "fmi2SetupExperiment", slave.setup_experiment, start_time,
                         stop_time, time=t)
-        for name, component in self.config.components.items():
-            by_type: dict[str, tuple[list[int], list]] = {}
-            for parameter, value in component.parameters.items():
-                var = self.models[name].variables[parameter]
-                vrs, vals = by_type.setdefault(var.type, ([], []))
-                vrs.append(var.value_reference)
-                vals.append(value)
-            for kind, (vrs, vals) in by_type.items():
-                self._check(name, f"fmi2Set{kind} (parameters)", self.slaves[name].set_values,
-                            kind, vrs, vals, time=t)
+        # Parameters before fmi2EnterInitializationMode, inputs' start values in
+        # initialization mode: FMI 2.0 (4.2.4) allows fmi2Set* in the instantiated state
+        # only for variables with initial exact or approx, which an input has not.
+        self._set_bound(t, inputs=False)
         for name, slave in self.slaves.items():
             self._check(name, "fmi2EnterInitializationMode", slave.enter_initialization_mode,
                         time=t)
             self._state[name] = "initialization"
+        self._set_bound(t, inputs=True)
         for port in self._ports.values():
             if port.getter is not None:
                 self._check(port.name, port.get_name, port.getter, time=t)
@@ -698,6 +693,22 @@ class Master:
         for port in self._ports.values():
             if port.getter is not None:
                 self._check(port.name, port.get_name, port.getter, time=t)
+
+    def _set_bound(self, t: float, inputs: bool) -> None:
+        """Set the values the package binds (parameters, or the inputs' start values)."""
+        for name, component in self.config.components.items():
+            by_type: dict[str, tuple[list[int], list]] = {}
+            for parameter, value in component.parameters.items():
+                var = self.models[name].variables[parameter]
+                if (var.causality == "input") != inputs:
+                    continue
+                vrs, vals = by_type.setdefault(var.type, ([], []))
+                vrs.append(var.value_reference)
+                vals.append(value)
+            what = "inputs" if inputs else "parameters"
+            for kind, (vrs, vals) in by_type.items():
+                self._check(name, f"fmi2Set{kind} ({what})", self.slaves[name].set_values,
+                            kind, vrs, vals, time=t)
 
     def _transfer(self, port: _Port, t: float) -> None:
         """Gather, set the inputs and read the outputs of one component (no step)."""

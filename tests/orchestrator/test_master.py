@@ -299,6 +299,19 @@ def test_parameters_are_set_before_initialization():
     assert slave.calls[:4] == ["setup", "set_values", "enter", "exit"]
 
 
+def test_bound_inputs_are_set_in_initialization_mode():
+    """FMI 2.0 (4.2.4): in the instantiated state only variables with initial exact or
+    approx may be set, which an input is not: its bound start value goes in after
+    fmi2EnterInitializationMode, a parameter's before."""
+    slave = MockSlave("g", parameters={"k": 1.0}, inputs={"u": 3.0}, outputs={"y": 0.0},
+                      compute=lambda v: v.__setitem__("y", v["k"] * v["u"]),
+                      feedthrough={"y": ("u",)})
+    config = system({"g": slave}, [], parameters={"g": {"k": 7.0, "u": 5.0}})
+    result = simulate_system(config, {"g": slave}, stop_time=0.1, step_size=0.1)
+    assert result["g.y"].tolist() == [35.0, 35.0]
+    assert slave.calls[:5] == ["setup", "set_values", "enter", "set_values", "exit"]
+
+
 def test_record_patterns_brackets_are_literal():
     slave = MockSlave("r", outputs={"q[1]": 1.0, "q[2]": 2.0, "qd[1]": 3.0, "p": 4.0})
     models = {"r": slave.model}
