@@ -515,7 +515,8 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
         earlier (module docstring).
     connected : dict, optional
         ``(component, input)`` -> the source a connection feeds it from: an override of
-        such an input is a problem (the connection sets it at initialization).
+        such an input is a problem (the connection sets it at initialization), a binding
+        of the package a warning in ``flat.warnings``.
 
     Returns
     -------
@@ -537,9 +538,15 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
         binding = ParameterBindingDef("", None, "SSD", pset, None, None, pset.location)
         _bind(flat, top, (), -1, assignments, counter, override_problems, [binding])
     for (comp, var), a in assignments.items():
-        if a.depth < 0 and (comp, var) in (connected or {}):
+        if (comp, var) not in (connected or {}):
+            continue
+        if a.depth < 0:
             override_problems.append(f"{a.location}: {comp}.{var} is an input connected from "
                                      f"{connected[(comp, var)]}, which sets it")
+        else:
+            flat.warnings.append(f"{a.location}: {comp}.{var} is an input connected from "
+                                 f"{connected[(comp, var)]}, which sets it at "
+                                 "initialization: the value bound here is not used")
     for depth, text in _alias_conflicts(flat, assignments):
         (override_problems if depth < 0 else problems).append(text)
     values: dict[str, dict[str, Value]] = {}

@@ -14,7 +14,7 @@ import sspwriter as w
 
 from orchestrator import build
 from orchestrator.cli import main
-from orchestrator.errors import SystemStructureError
+from orchestrator.errors import SspWarning, SystemStructureError
 from orchestrator.loader import format_info, info
 from orchestrator.record import read_csv
 from orchestrator.run import run
@@ -22,9 +22,9 @@ from orchestrator.run import run
 MS = w.units(("ms", {"s": "1", "factor": "0.001"}))
 
 
-def package(tmp_path, test_fmus, c_fmu):
-    """src (y = a t + b; a = 1, b = 0.5 inline) -> sub.g (k = 2 inline) -> t.r_in (Typed);
-    c (CCounter) with k = 3 from ``resources/c.ssv``."""
+def package(tmp_path, test_fmus, c_fmu, typed_params=""):
+    """src (y = a t + b; a = 1, b = 0.5 inline) -> sub.g (k = 2 inline) -> t.r_in (Typed,
+    bound ``typed_params``); c (CCounter) with k = 3 from ``resources/c.ssv``."""
     src = w.component("src", "resources/Source.fmu", w.connector("y", "output"),
                       params=w.bindings(w.binding(values=w.parameter_set(
                           w.parameter("a", "Real", 1.0), w.parameter("b", "Real", 0.5)))))
@@ -36,7 +36,7 @@ def package(tmp_path, test_fmus, c_fmu):
                    system_connectors=[w.connector("in", "input"), w.connector("out", "output")])
     typed = w.component("t", "resources/Typed.fmu", w.connector("r_in", "input"),
                         w.connector("r_out", "output"), w.connector("i_out", "output", "Integer"),
-                        w.connector("b_out", "output", "Boolean"))
+                        w.connector("b_out", "output", "Boolean"), params=typed_params)
     c = w.component("c", "resources/CCounter.fmu", w.connector("count", "output", "Integer"),
                     params=w.bindings(w.binding(source="resources/c.ssv")))
     links = [w.connection("src.y", "sub.in"), w.connection("sub.out", "t.r_in")]
@@ -312,6 +312,20 @@ def test_an_override_of_a_connected_input_is_refused(tmp_path, test_fmus, c_fmu)
         info(ssp, parameters={"t.r_in": 2.0})
     assert info(ssp, parameters={"t.s_in": "free"})["components"]["t"]["parameters"][
         "s_in"] == "free"  # an input no connection feeds keeps the override
+
+
+def test_a_binding_of_a_connected_input_is_a_warning(tmp_path, test_fmus, c_fmu):
+    """The package binds t.r_in, which the connection from sub.g.y sets at initialization:
+    the bound value is never used, and a warning at the binding says so."""
+    binding = w.bindings(w.binding(values=w.parameter_set(w.parameter("r_in", "Real", 9.0))))
+    bound = package(tmp_path, test_fmus, c_fmu, typed_params=binding)
+    with pytest.warns(SspWarning) as caught:
+        described = info(bound)
+    said = [str(c.message) for c in caught if "r_in" in str(c.message)]
+    assert len(said) == 1 and said[0].startswith("SystemStructure.ssd:") and \
+        said[0].endswith("t.r_in is an input connected from sub.g.y, which sets it at "
+                         "initialization: the value bound here is not used"), said
+    assert described["components"]["t"]["parameters"]["r_in"] == 9.0
 
 
 def test_a_unit_on_a_value_for_a_variable_without_one_must_not_scale(tmp_path, test_fmus,
