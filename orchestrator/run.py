@@ -98,15 +98,6 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                                   f"got {value}")
     if stop is not None and stop < t0:
         raise ExperimentError(f"{where}: stop time {stop} s is before start time {t0} s")
-    if h is not None:
-        # Points t0 + k h a step apart must be distinct doubles (else a step is empty or
-        # goes back); two ulps of the largest time keep them increasing.
-        resolution = 2.0 * math.ulp(max(abs(t0), abs(stop) if stop is not None else 0.0))
-        if not h > resolution:
-            raise ExperimentError(f"{where}: step size {h:g} s is below the time resolution "
-                                  f"of doubles at {max(abs(t0), abs(stop or 0.0)):g} s "
-                                  f"({resolution:.3g} s): the communication points would "
-                                  "not increase")
     if stop is None or h is None or (not required and not (stop - t0) / h <= MAX_STEPS):
         return float(t0), stop, h, 0  # type: ignore[return-value]  (required=False)
     steps = (stop - t0) / h
@@ -114,6 +105,13 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
         raise ExperimentError(f"{where}: {stop - t0:g} s at a step of {h:g} s is {steps:.3g} "
                               f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "
                               "unit?)")
+    # Points t0 + k h a step apart must be distinct doubles (else a step is empty or goes
+    # back); two ulps of the largest time keep them increasing.
+    largest = max(abs(t0), abs(stop))
+    if not h > 2.0 * math.ulp(largest):
+        raise ExperimentError(f"{where}: step size {h:g} s is below the time resolution of "
+                              f"doubles at {largest:g} s ({2.0 * math.ulp(largest):.3g} s): "
+                              "the communication points would not increase")
     return float(t0), float(stop), float(h), step_count(t0, stop, h)
 
 
