@@ -57,7 +57,11 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
         print(f"{exp.name:28s} {wall:6.1f} s wall, no step -> {csv_path} (no plot)")
         return result
     pulse = (ex.PULSE["start"], ex.PULSE["duration"]) if exp.pulse else None
-    plot_run(result, f"{exp.name}: {exp.title}", out / f"{exp.name}.png", pulse, ref_twin)
+    title = f"{exp.name}: {exp.title}"
+    changed = run_changes(step_size, stop_time, algorithm, overrides or {})
+    if changed:
+        title += f"\nchanged: {changed}"
+    plot_run(result, title, out / f"{exp.name}.png", pulse, ref_twin)
     print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
           f"{out / (exp.name + '.png')}")
     return result
@@ -119,6 +123,28 @@ def main(argv: list[str] | None = None) -> int:
         which = getattr(exc, "experiment", None)
         print(f"error: {f'experiment {which}: ' if which else ''}{exc}", file=sys.stderr)
         return 1
+
+
+def run_changes(step_size: float | None, stop_time: float | None, algorithm: str,
+                overrides: dict) -> str:
+    """What a run changes from its SSD, for the plot's title: ``step 0.002 s, gains.ssv,
+    controller.D[1]=350, trajectory t.csv`` ("" for none). The initial joints that
+    ``--trajectory`` sets go with the table."""
+    parts = [] if step_size is None else [f"step {step_size:g} s"]
+    if stop_time is not None:
+        parts.append(f"stop {stop_time:g} s")
+    if algorithm != "jacobi":
+        parts.append(algorithm)
+    parts += [Path(p).name for p in overrides.get("parameter_sets", ())]
+    values = dict(overrides.get("parameters") or {})
+    table = values.pop("trajectory.table_file", None)
+    if table:
+        start = trajectory_parameters(Path(table)) if Path(table).is_file() else {}
+        values = {k: v for k, v in values.items() if k not in start or start[k] != v}
+    parts += [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in values.items()]
+    if table:
+        parts.append(f"trajectory {Path(table).name}")
+    return ", ".join(parts)
 
 
 def trajectory_parameters(table: Path) -> dict[str, object]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +14,8 @@ import numpy as np  # noqa: E402
 from scenarios.metrics import column, deviation, reference, wrench  # noqa: E402
 
 _COLORS = ("tab:blue", "tab:green", "tab:red")
+#: Characters a title line holds before it wraps.
+TITLE_WIDTH = 95
 
 
 def plot_run(result: np.ndarray, title: str, path: Path,
@@ -69,7 +72,9 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     subtitle = "contact wrench of the beam on the gripper, contact frame"
     if ref_twin is not None:
         subtitle += ";\nresponse to F_ref: this run minus the same run with F_ref = 0"
-    fig.suptitle(f"{title}\n{subtitle}", fontsize=10)
+    # Wrapped to the figure's width (8 in at 10 pt: about 95 characters a line).
+    lines = [textwrap.fill(line, TITLE_WIDTH) for line in f"{title}\n{subtitle}".split("\n")]
+    fig.suptitle("\n".join(lines), fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

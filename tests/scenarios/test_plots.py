@@ -47,3 +47,20 @@ def test_without_a_twin_the_plot_has_the_three_panels_of_the_thesis(monkeypatch,
     fig = _figure(monkeypatch, tmp_path, run, "x", pulse=(0.25, 0.05))
     assert len(fig.axes) == 3
     assert not [line for line in fig.axes[0].get_lines() if "ref" in line.get_label()]
+
+
+def test_a_long_title_wraps_inside_the_figure(monkeypatch, tmp_path):
+    """The longest experiment title (with F_ref, the pulse and the figure number) and a
+    line of changes stay inside the figure: they were cut at both edges."""
+    title = ("direct_force_fref_const_pulse: Direct force control, F_ref = (1, 2, 3) N, "
+             "(0.2, 0.1, 0.05) N.m, 10 N pulse on Fz at 2.5 s (thesis Fig. 5.16)\n"
+             "changed: step 0.002 s, my_gains.ssv, controller.Kc[1]=0.001, "
+             "controller.Kc[2]=0.001, contact.K[1]=8000, trajectory my_path.csv")
+    run = _result(np.zeros((len(T), 6)), np.zeros((len(T), 6)))
+    fig = _figure(monkeypatch, tmp_path, run, title)
+    text = fig._suptitle
+    box = text.get_window_extent(renderer=fig.canvas.get_renderer())
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width, (box, fig.bbox)
+    lines = text.get_text().split("\n")
+    assert max(map(len, lines)) <= plots.TITLE_WIDTH
+    assert " ".join(lines).replace("  ", " ").startswith(title.split("\n")[0][:60])

@@ -104,3 +104,17 @@ def test_a_demo_of_no_step_announces_no_plot_and_leaves_no_old_one(ssp_package, 
     assert main(["demo", "--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time",
                  "0", "--no-animation"]) == 0
     assert "plot:" not in capsys.readouterr().out and not stale.exists()
+
+
+def test_the_plot_title_says_what_the_run_changed(tmp_path):
+    from scenarios.__main__ import run_changes
+
+    assert run_changes(None, None, "jacobi", {}) == ""
+    table = tmp_path / "t.csv"
+    table.write_bytes(DEFAULT_TABLE.read_bytes())
+    values = {**trajectory_parameters(table), "irb6.q0[1]": 0.25,
+              "controller.D[1]": "350", "contact.K[1]": 8000.0}
+    assert run_changes(0.002, 10.0, "gauss-seidel",
+                       {"parameter_sets": [tmp_path / "my_gains.ssv"], "parameters": values}) \
+        == ("step 0.002 s, stop 10 s, gauss-seidel, my_gains.ssv, irb6.q0[1]=0.25, "
+            "controller.D[1]=350, contact.K[1]=8000, trajectory t.csv")
