@@ -61,13 +61,15 @@ class ComponentConfig:
 
     ``fmu`` is the absolute path of the FMU file (inside the extracted package);
     ``parameters`` maps FMU variable names to their final values (Python bool, int,
-    float or str, of the variable's FMI type).
+    float or str, of the variable's FMI type); ``overridden`` names those of them the
+    user's overrides give (``--set``, ``--parameter-set``).
     """
 
     name: str
     fmu: Path
     parameters: dict[str, bool | int | float | str] = field(default_factory=dict)
     location: Location | None = None
+    overridden: frozenset[str] = frozenset()
 
 
 @dataclass

@@ -217,14 +217,15 @@ def info(path: str | os.PathLike, ssd: str | None = None,
     dict
         ``{"source", "ssd_files", "name", "experiment": {...}, "components":
         {name: {"fmu", "parameters", "defaults", "units", "order", "overridden",
-        "bound", "outputs"}},
+        "same", "bound", "outputs"}},
         "connections": [str, ...]}``;
         FMU paths relative to the package; ``parameters``: the values the bindings and
         overrides give, ``defaults``: the start values of the FMU's other parameters,
         ``units``: the FMU unit of each of these that has one (not "1"), ``order``:
         their names in the FMU's order, ``overridden``: for each value the overrides
         changed, the one the package alone gives (its binding, else the FMU's start
-        value), ``bound``: the names the package's own bindings give a value,
+        value), ``same``: the names an override gives the value the package gives
+        already, ``bound``: the names the package's own bindings give a value,
         ``outputs``: the unit of each output, the columns a run records ("" for none).
 
     Raises
@@ -259,6 +260,8 @@ def info(path: str | os.PathLike, ssd: str | None = None,
                 "overridden": {} if alone is None else {
                     k: given.get(k, starts[k]) for k, v in c.parameters.items()
                     if k in starts and not _same(v, given.get(k, starts[k]))},
+                "same": sorted(k for k in c.overridden if k in starts
+                               and _same(c.parameters[k], given.get(k, starts[k]))),
                 "bound": sorted(c.parameters if alone is None else given),
                 "outputs": {v.name: variable_unit(v) or "" for v in variables
                             if v.causality == "output"}}
@@ -323,9 +326,13 @@ def format_info(description: dict) -> str:
         lines.append(f"  {name}: {c['fmu']}")
         units, bound, defaults = c.get("units", {}), c["parameters"], c.get("defaults", {})
         overridden, packaged = c.get("overridden", {}), set(c.get("bound", ()))
+        same = set(c.get("same", ()))
         for var in c.get("order", [*bound, *defaults]):
             value = bound[var] if var in bound else defaults[var]
             note = ("  (FMU start value)" if var not in bound else
+                    "  (override; the package gives the same)"
+                    if var in same and var in packaged else
+                    "  (override; the FMU start value is the same)" if var in same else
                     f"  (override; the package gives {overridden[var]!r})"
                     if var in overridden and var in packaged else
                     f"  (override; the FMU start value is {overridden[var]!r})"

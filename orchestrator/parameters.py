@@ -537,6 +537,7 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
     for pset in overrides:
         binding = ParameterBindingDef("", None, "SSD", pset, None, None, pset.location)
         _bind(flat, top, (), -1, assignments, counter, override_problems, [binding])
+    flat.overridden = {key for key, a in assignments.items() if a.depth < 0}
     for (comp, var), a in assignments.items():
         if (comp, var) not in (connected or {}):
             continue

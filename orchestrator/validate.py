@@ -188,6 +188,9 @@ class Flat:
     #: connection through them), in ``bad_connector_units``.
     connector_unit_problems: dict[Key, tuple[Location, str]] = field(default_factory=dict)
     bad_connector_units: set[Key] = field(default_factory=set)
+    #: ``(component, variable)`` whose value the user's overrides give (--set, an .ssv
+    #: of --parameter-set), set by :func:`orchestrator.parameters.resolve_parameters`.
+    overridden: set[tuple[str, str]] = field(default_factory=set)
     ssd_references: int = 0
     ssd_limit_reported: bool = False
     ssd_components: int = 0
@@ -1040,7 +1043,8 @@ def build_config(flat: Flat, conns: list[Connection],
     """Assemble the :class:`SystemConfig` once every check has passed."""
     components = {
         name: ComponentConfig(name, comp.fmu, dict(parameters.get(name, {})),
-                              comp.definition.location)
+                              comp.definition.location,
+                              frozenset(v for c, v in flat.overridden if c == name))
         for name, comp in flat.components.items()}
     placements = {jobs: {name: k for name, (k, _) in placed.items()}
                   for jobs, placed in flat.doc.placements.items()}

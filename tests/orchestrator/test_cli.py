@@ -296,7 +296,10 @@ def test_info_marks_the_values_overrides_change(tmp_path, test_fmus, capsys):
     out = capsys.readouterr().out
     assert "    b = 2.5  (override; the package gives 1.0)\n" in out
     assert "    a = 0.25  (override; the FMU start value is 0.0)\n" in out  # not bound
-    assert "    x0 = 0.0\n" in out  # what the package gives anyway: no mark
+    # What the package gives anyway: marked, so that the user sees it took.
+    assert "    x0 = 0.0  (override; the FMU start value is the same)\n" in out
+    assert main(["info", str(ssp), "--set", "src.b=1.0"]) == 0
+    assert "    b = 1.0  (override; the package gives the same)\n" in capsys.readouterr().out
 
 
 def test_python_dash_m_no_traceback_and_no_progress_bar_off_a_terminal(tmp_path, test_fmus):
