@@ -498,10 +498,10 @@ def test_several_ssds_and_info(make_package):
     # orch_integrator.py); the test FMUs declare no units.
     assert description["components"] == {
         "g": {"fmu": "resources/Gain.fmu", "parameters": {}, "defaults": {"k": 1.0},
-              "units": {}, "order": ["k"], "overridden": {}, "bound": [],
+              "units": {}, "order": ["k"], "overridden": {}, "same": [], "bound": [],
               "outputs": {"y": ""}},
         "i": {"fmu": "resources/Integrator.fmu", "parameters": {}, "defaults": {"x0": 0.0},
-              "units": {}, "order": ["x0"], "overridden": {}, "bound": [],
+              "units": {}, "order": ["x0"], "overridden": {}, "same": [], "bound": [],
               "outputs": {"x": ""}}}
     assert "    k = 1.0  (FMU start value)" in format_info(description).splitlines()
     assert "    outputs: y" in format_info(description).splitlines()
