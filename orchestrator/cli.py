@@ -167,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="results CSV file, written while running (default: results.csv)")
     run.add_argument("--record", metavar="PATTERN", nargs="+", default=None,
                      help="recorded variables, glob patterns on <component>.<variable> "
-                          "(* any text, ? one character, brackets literal: "
+                          "(* any text, ? one character, [1..3] an index range as "
+                          "`info` lists vectors, brackets literal otherwise: "
                           "'irb2000.q[*]'); default: every output")
     run.add_argument("--jobs", "-j", metavar="N", type=_jobs, default=1,
                      help="processes stepping the FMUs (Jacobi only; default 1): N > 1 "

@@ -145,15 +145,38 @@ class Observer(Protocol):
     def finish(self) -> None: ...
 
 
-def _glob_regex(pattern: str) -> re.Pattern:
-    """``*`` any run of characters, ``?`` one character, everything else literal.
+#: An index range of ``info``'s notation, ``[1..3]``.
+_RANGE = re.compile(r"\[(\d+)\.\.(\d+)\]")
+
+
+class _Glob:
+    """A record pattern: ``*`` any run of characters, ``?`` one character, ``[a..b]`` an
+    index from ``a`` to ``b`` (as ``info`` lists vectors: ``X_mod[1..3]``), everything
+    else literal.
 
     Brackets are literal, so ``irb2000.q[*]`` selects ``irb2000.q[1]`` ... ``q[6]``.
     """
-    parts = []
-    for char in pattern:
-        parts.append(".*" if char == "*" else "." if char == "?" else re.escape(char))
-    return re.compile("".join(parts) + r"\Z", re.DOTALL)
+
+    def __init__(self, pattern: str):
+        parts, self.ranges, at = [], [], 0
+        for found in _RANGE.finditer(pattern):
+            parts.append(_glob_part(pattern[at:found.start()]))
+            parts.append(r"\[(\d+)\]")
+            self.ranges.append((int(found.group(1)), int(found.group(2))))
+            at = found.end()
+        parts.append(_glob_part(pattern[at:]))
+        self.regex = re.compile("".join(parts) + r"\Z", re.DOTALL)
+
+    def match(self, text: str) -> bool:
+        found = self.regex.match(text)
+        return found is not None and all(
+            a <= int(index) <= b for index, (a, b) in zip(found.groups(), self.ranges,
+                                                          strict=True))
+
+
+def _glob_part(text: str) -> str:
+    return "".join(".*" if char == "*" else "." if char == "?" else re.escape(char)
+                   for char in text)
 
 
 def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | None
@@ -165,7 +188,8 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
     models : mapping of str to ModelInfo
         Components in declaration order.
     patterns : sequence of str or None
-        Glob patterns on ``component.variable`` (``*``, ``?``; brackets literal). None:
+        Glob patterns on ``component.variable`` (``*``, ``?``, ``[1..3]``; brackets
+        literal otherwise). None:
         every output of type Real, Integer or Boolean.
 
     Returns
@@ -182,7 +206,7 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
                 if v.causality == "output" and v.type in TYPES]
     if isinstance(patterns, str):
         patterns = [patterns]
-    regexes = [(p, _glob_regex(p)) for p in patterns]
+    regexes = [(p, _Glob(p)) for p in patterns]
     used = set()
     selected = []
     for component, model in models.items():
@@ -203,7 +227,7 @@ def select_variables(models: Mapping[str, ModelInfo], patterns: Sequence[str] | 
 
 def _vector_hint(pattern: str, models: Mapping[str, ModelInfo]) -> str:
     """`` (a vector: 'c.q[*]'?)`` when ``pattern`` plus ``[*]`` would match."""
-    vector = _glob_regex(pattern + "[*]")
+    vector = _Glob(pattern + "[*]")
     if any(vector.match(f"{c}.{v.name}") for c, m in models.items()
            for v in m.variables.values() if v.type in TYPES):
         return f" (a vector: {pattern + '[*]'!r}?)"

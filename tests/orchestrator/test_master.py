@@ -326,6 +326,21 @@ def test_record_patterns_brackets_are_literal():
         select_variables(models, ["r.q"])
 
 
+def test_record_patterns_take_the_index_ranges_info_lists():
+    outputs = {f"X_mod[{k}]": 0.0 for k in range(1, 13)} | {"X[2]": 0.0, "y": 0.0}
+    models = {"c": MockSlave("c", outputs=outputs).model}
+    assert select_variables(models, ["c.X_mod[1..3]"]) == [("c", f"X_mod[{k}]")
+                                                           for k in (1, 2, 3)]
+    assert select_variables(models, ["c.X_mod[10..12]", "c.X*[2..2]"]) == [
+        ("c", "X_mod[2]"), ("c", "X_mod[10]"), ("c", "X_mod[11]"), ("c", "X_mod[12]"),
+        ("c", "X[2]")]
+    assert select_variables(models, ["c.X_mod[1..1000000000]"]) == [
+        ("c", f"X_mod[{k}]") for k in range(1, 13)]  # a wide range costs nothing
+    for empty in ("c.X_mod[13..20]", "c.X_mod[3..1]", "c.y[1..2]"):
+        with pytest.raises(SystemStructureError, match="matches no variable"):
+            select_variables(models, [empty])
+
+
 def test_experiment_rule_and_errors():
     slaves, links = chain(1)
     config = system(slaves, links)
