@@ -303,8 +303,12 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
     try:
         md = model_description(path)
     except Exception as exc:  # noqa: BLE001 - fmpy raises bare Exception for bad XML
+        kind = {".ssd": f" (an SSD file: give the component type={SSD_TYPE!r}; without a "
+                        f"type it is an FMU)",
+                ".ssp": " (an SSP package: nested packages are not supported; give its "
+                        f"SSD file with type={SSD_TYPE!r})"}.get(path.suffix.lower(), "")
         flat.problem(d.location, f"{who}: cannot read the modelDescription.xml of "
-                                 f"{d.source!r}: {exc}")
+                                 f"{d.source!r}: {exc}{kind}")
         return
     if md.fmiVersion != "2.0":
         flat.problem(d.location, f"{who}: {d.source!r} is an FMI {md.fmiVersion} FMU; only "
@@ -374,8 +378,14 @@ def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connec
         return None
     c = child.connectors.get(connector)
     if c is None:
+        comp = flat.components.get(full)
+        var = comp.variables.get(connector) if comp is not None else None
+        hint = "" if var is None else (
+            f" (its FMU has a variable {connector!r}, {var.causality}: SSP connects only the "
+            f"connectors a component declares; add <ssd:Connector name={connector!r} "
+            f"kind={var.causality!r}>)")
         flat.problem(conn.location, f"{side} {full}.{connector}: unknown connector "
-                                    f"{connector!r} of {element!r}")
+                                    f"{connector!r} of {element!r}{hint}")
         return None
     if isinstance(child, SystemDef):
         return ("s", (*path, element), connector), c

@@ -75,6 +75,30 @@ def test_unknown_component_connector_and_variable(make_package):
     ]
 
 
+def test_an_undeclared_connector_of_an_fmu_variable_says_to_declare_it(make_package):
+    """libcosim's demo SSD connects FMU variables it declares no connectors for: still a
+    problem (SSP connects declared connectors), with what to add."""
+    text = w.ssd(w.system("root", [
+        w.component("g", R + "Gain.fmu", w.connector("u", "input")), integrator("i")],
+        [w.connection("g.y", "i.u")]))
+    assert problems_of(make_package, text) == [
+        at(text, '<ssd:Connection ', 'Connection') + ": start g.y: unknown connector 'y' of "
+        "'g' (its FMU has a variable 'y', output: SSP connects only the connectors a "
+        "component declares; add <ssd:Connector name='y' kind='output'>)"]
+
+
+@pytest.mark.parametrize("source,hint", [
+    ("resources/sub.ssd", "(an SSD file: give the component "
+                          "type='application/x-ssp-definition'; without a type it is an FMU)"),
+    ("resources/sub.ssp", "(an SSP package: nested packages are not supported; give its SSD "
+                          "file with type='application/x-ssp-definition')")])
+def test_a_component_without_type_whose_source_is_no_fmu_says_what_it_is(make_package,
+                                                                          source, hint):
+    text = w.ssd(w.system("root", [w.component("sub", source)]))
+    problems = problems_of(make_package, text, extra={source: b"<not a zip/>"})
+    assert len(problems) == 1 and problems[0].endswith(hint), problems
+
+
 def test_type_and_kind_mismatch_of_connectors(make_package):
     text = w.ssd(w.system("root", [
         w.component("t", R + "Typed.fmu", w.connector("i_in", "input", "Real"),
