@@ -113,18 +113,22 @@ class InvalidParameterError(ValueError):
 class UnitReal(Real):
     """A pythonfmu ``Real`` with a ``unit`` and a round-trip exact ``start`` attribute."""
 
-    def __init__(self, name: str, unit: str | None = None, **kwargs):
+    def __init__(self, name: str, unit: str | None = None, minimum: float | None = None,
+                 **kwargs):
         super().__init__(name, **kwargs)
         if unit is not None and unit not in UNITS:
             raise ValueError(f"variable {name}: unit {unit!r} is not in fmus.common.UNITS")
         self.unit = unit
+        self.minimum = minimum
 
     def to_xml(self) -> Element:
-        """ScalarVariable node with ``unit`` and a 17-digit ``start``."""
+        """ScalarVariable node with ``unit``, ``min`` and a 17-digit ``start``."""
         node = super().to_xml()
         real = node.find("Real")
         if self.unit is not None:
             real.set("unit", self.unit)
+        if self.minimum is not None:
+            real.set("min", repr(float(self.minimum)))
         if self.start is not None:
             real.set("start", repr(float(self.start)))
         return node
@@ -302,12 +306,13 @@ class CoopSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ declaration
     def _register_real(self, name, size, causality, variability, initial, unit, description,
-                       getter_of: Callable[[int], Callable], setter_of):
+                       getter_of: Callable[[int], Callable], setter_of, minimum=None):
         names = _scalar_names(name, size)
         for k, scalar in enumerate(names):
             var = UnitReal(
                 scalar,
                 unit=unit,
+                minimum=minimum,
                 causality=causality,
                 variability=variability,
                 initial=initial,
@@ -374,7 +379,8 @@ class CoopSlave(Fmi2Slave):
         self._state_names.append(name)
 
     def add_parameter(self, name: str, value, unit: str | None, description: str,
-                      size: int | None = None, tunable: bool = False) -> None:
+                      size: int | None = None, tunable: bool = False,
+                      minimum: float | None = None) -> None:
         """Declare a Real parameter (scalar, or a vector ``name[1..size]``) with its default.
 
         Parameters
@@ -391,13 +397,17 @@ class CoopSlave(Fmi2Slave):
             Vector length; None declares a scalar.
         tunable : bool
             ``variability="tunable"`` (settable between steps) instead of ``"fixed"``.
+        minimum : float, optional
+            The FMI ``min`` (inclusive), for importers to check values against: 0 for a
+            value that must not be negative, and for one that must be positive (FMI has
+            no exclusive bound; :meth:`check_parameters` refuses 0).
         """
         self._init_value(name, value, size)
         self._register_real(
             name, size, Fmi2Causality.parameter,
             Fmi2Variability.tunable if tunable else Fmi2Variability.fixed, Fmi2Initial.exact,
             unit, description, self._array_getter(name, size, False),
-            self._array_setter(name, size),
+            self._array_setter(name, size), minimum,
         )
         self._parameter_names.append(name)
 

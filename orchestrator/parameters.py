@@ -539,6 +539,10 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
         _bind(flat, top, (), -1, assignments, counter, override_problems, [binding])
     flat.overridden = {key for key, a in assignments.items() if a.depth < 0}
     for (comp, var), a in assignments.items():
+        outside = _outside_range(flat.components[comp].variables.get(var), a.value)
+        if outside:
+            flat.warnings.append(f"{a.location}: {comp}.{var} = {a.value!r} {outside}")
+    for (comp, var), a in assignments.items():
         if (comp, var) not in (connected or {}):
             continue
         if a.depth < 0:
@@ -554,6 +558,30 @@ def resolve_parameters(flat: Flat, overrides: list[ParameterSet] | tuple = (),
     for (comp, var), a in sorted(assignments.items(), key=lambda kv: kv[1].order):
         values.setdefault(comp, {})[var] = a.value
     return values, problems, override_problems
+
+
+def _outside_range(var: ModelVariable | None, value: Value) -> str:
+    """Why ``value`` is outside the ``min``/``max`` the FMU declares for ``var`` (or its
+    declared type), else "". FMI 2.0 (2.2.7): the range the FMU is designed to work in;
+    the FMU may refuse a value outside it, at initialization at the latest."""
+    if var is None or isinstance(value, (bool, str)) or fmi_type(var) not in ("Real",
+                                                                                "Integer"):
+        return ""
+    bounds = []
+    for attr in ("min", "max"):
+        text = getattr(var, attr, None)
+        if text is None and var.declaredType is not None:
+            text = getattr(var.declaredType, attr, None)
+        try:
+            bounds.append(None if text is None else float(text))
+        except ValueError:
+            bounds.append(None)
+    low, high = bounds
+    if low is not None and value < low:
+        return f"is below the min = {low!r} its FMU declares"
+    if high is not None and value > high:
+        return f"is above the max = {high!r} its FMU declares"
+    return ""
 
 
 def _same(a: Value, b: Value) -> bool:

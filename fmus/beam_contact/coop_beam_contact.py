@@ -75,20 +75,23 @@ class BeamContact(CoopSlave):
         super().__init__(**kwargs)
         p6, quat6, p2000, quat2000 = _DEFAULT_POSES
         self.add_parameter("beam_length", BEAM_LENGTH, "m",
-                           "Beam length along the IRB 6 tool x axis (thesis 5.1: 1.0 m)")
+                           "Beam length along the IRB 6 tool x axis (thesis 5.1: 1.0 m)",
+                           minimum=0.0)
         self.add_parameter("base_p", IRB2000_BASE_POSITION, "m",
                            "IRB 2000 base origin in world (thesis 1.2.5: [1.15 -2.15 0] m)",
                            size=3)
         self.add_parameter("base_yaw", IRB2000_BASE_YAW, "rad",
                            "IRB 2000 base rotation about world z (thesis 1.2.5: pi/4)")
         self.add_parameter("K", wrench.CONTACT_K, "N/m",
-                           "Translational beam stiffness (thesis 5.4: 4 N/mm)", size=3)
+                           "Translational beam stiffness (thesis 5.4: 4 N/mm)", size=3, minimum=0.0)
         self.add_parameter("D", wrench.CONTACT_D, "N.s/m",
-                           "Translational beam damping (thesis 5.4: 0.1 N.s/mm)", size=3)
+                           "Translational beam damping (thesis 5.4: 0.1 N.s/mm)", size=3,
+                           minimum=0.0)
         self.add_parameter("K_rot", wrench.CONTACT_K_ROT, "N.m/rad",
-                           "Rotational beam stiffness (thesis 5.4: 1e6 N.mm/rad)", size=3)
+                           "Rotational beam stiffness (thesis 5.4: 1e6 N.mm/rad)", size=3,
+                           minimum=0.0)
         self.add_parameter("mass", wrench.EE_MASS, "kg",
-                           "End-effector mass beyond the JR3 (thesis 5.2: 5.564 kg)")
+                           "End-effector mass beyond the JR3 (thesis 5.2: 5.564 kg)", minimum=0.0)
         self.add_parameter("cog", wrench.EE_COG, "m",
                            "End-effector COG, sensor frame (thesis 5.2: [10.8151 0 136.3124] mm)",
                            size=3)
@@ -98,13 +101,13 @@ class BeamContact(CoopSlave):
         self.set_units("offsets", WRENCH_UNITS)
         self.add_parameter("noise_std", NOISE_STD_DEFAULT, None,
                            "Noise standard deviation per channel, N and N.m (thesis: none "
-                           "given)", size=6)
+                           "given)", size=6, minimum=0.0)
         self.set_units("noise_std", WRENCH_UNITS)
         self.add_integer_parameter("seed", 2005, "Seed of the sensor noise generator")
         self.add_parameter("force_range", wrench.JR3_FORCE_RANGE, "N",
-                           "JR3 force range (thesis 1.2.3: 400 N)")
+                           "JR3 force range (thesis 1.2.3: 400 N)", minimum=0.0)
         self.add_parameter("torque_range", wrench.JR3_TORQUE_RANGE, "N.m",
-                           "JR3 torque range (thesis 1.2.3: 40 N.m)")
+                           "JR3 torque range (thesis 1.2.3: 40 N.m)", minimum=0.0)
         self.add_input("p6", p6, "m", "IRB 6 tool position in world", size=3)
         self.add_input("quat6", quat6, None, "IRB 6 tool orientation [w, x, y, z] in world",
                        size=4)

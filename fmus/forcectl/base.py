@@ -94,7 +94,7 @@ class ForceControllerBase(CoopSlave):
                 getter=self._active_getter(k), setter=self._active_setter(k)))
         self._state_names.append("active")
         self.add_parameter("mass_est", EE_MASS, "kg",
-                           "Estimated end-effector mass (thesis 5.2: 5.564 kg)")
+                           "Estimated end-effector mass (thesis 5.2: 5.564 kg)", minimum=0.0)
         self.add_parameter("cog_est", EE_COG, "m", "Estimated end-effector COG in the sensor "
                            "frame (thesis 5.2: [10.8151 0 136.3124] mm)", size=3)
         self.add_parameter("offset_est", SENSOR_OFFSETS, None, "Estimated JR3 offsets, N and "
@@ -102,9 +102,11 @@ class ForceControllerBase(CoopSlave):
                            "-443.42] N.mm)", size=N_DOF)
         self.set_units("offset_est", WRENCH_UNITS)
         self.add_parameter("T_filter", 0.0, "s", "Time constant of the first-order low-pass "
-                           "filter on the measured wrench, 0 = off (thesis 6.2, Figure C.10)")
+                           "filter on the measured wrench, 0 = off (thesis 6.2, Figure C.10)",
+                           minimum=0.0)
         self.add_parameter("dead_zone", 0.0, None, "Dead-zone half-width on the measured "
-                           "wrench, N and N.m, 0 = off (thesis 6.2, Figure C.10)", size=N_DOF)
+                           "wrench, N and N.m, 0 = off (thesis 6.2, Figure C.10)", size=N_DOF,
+                           minimum=0.0)
         self.set_units("dead_zone", WRENCH_UNITS)
         self.add_parameter("rate_gain", default_rate_gain(default_gains), "1", "Weight of the "
                            "modification rate fed forward in qd_ref (1 = J^-1 dX_mod/dt; the "

@@ -24,7 +24,7 @@ class Admittance(ForceControllerBase):
         super().__init__(**kwargs)
         self.declare_common_parameters(AdmittanceGains.create())
         self.add_parameter("D", ADMITTANCE_D, None, "Damping, N.s/m and N.m.s/rad (thesis "
-                           "5.5: 0.7 N.s/mm, 5e4 N.mm.s/rad)", size=N_DOF)
+                           "5.5: 0.7 N.s/mm, 5e4 N.mm.s/rad)", size=N_DOF, minimum=0.0)
         self.set_units("D", ("N.s/m",) * 3 + ("N.m.s/rad",) * 3)
         self.declare_signals()
 

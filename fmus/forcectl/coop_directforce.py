@@ -34,14 +34,14 @@ class DirectForce(ForceControllerBase):
         super().__init__(**kwargs)
         self.declare_common_parameters(DirectForceGains.create())
         self.add_parameter("Kc", DIRECT_FORCE_KC, None, "PI gain, m/N and rad/(N.m) "
-                           "(thesis 5.5: 0.5 mm/N, 1e-5 rad/(N.mm))", size=N_DOF)
+                           "(thesis 5.5: 0.5 mm/N, 1e-5 rad/(N.mm))", size=N_DOF, minimum=0.0)
         self.set_units("Kc", ("m/N",) * 3 + ("rad/(N.m)",) * 3)
         self.add_parameter("Ti", DIRECT_FORCE_TI, "s", "Integral time (thesis 5.5: 0.3 s, "
-                           "0.5 s)", size=N_DOF)
+                           "0.5 s)", size=N_DOF, minimum=0.0)
         self.add_parameter("Tt", DIRECT_FORCE_TI, "s", "Anti-windup tracking time (thesis "
-                           "5.5: Tt = Ti)", size=N_DOF)
+                           "5.5: Tt = Ti)", size=N_DOF, minimum=0.0)
         self.add_parameter("X_limit", DIRECT_FORCE_LIMIT, None, "Output limit of X_mod, m "
-                           "and rad (not in the thesis: 50 mm, 0.1 rad)", size=N_DOF)
+                           "and rad (not in the thesis: 50 mm, 0.1 rad)", size=N_DOF, minimum=0.0)
         self.set_units("X_limit", ("m",) * 3 + ("rad",) * 3)
         self.declare_signals()
 

@@ -24,10 +24,10 @@ class Impedance(ForceControllerBase):
         super().__init__(**kwargs)
         self.declare_common_parameters(ImpedanceGains.create())
         self.add_parameter("K", IMPEDANCE_K, None, "Stiffness, N/m and N.m/rad (thesis 5.5: "
-                           "0.7 N/mm, 1e5 N.mm/rad)", size=N_DOF)
+                           "0.7 N/mm, 1e5 N.mm/rad)", size=N_DOF, minimum=0.0)
         self.set_units("K", ("N/m",) * 3 + ("N.m/rad",) * 3)
         self.add_parameter("D", IMPEDANCE_D, None, "Damping, N.s/m and N.m.s/rad (thesis "
-                           "5.5: 0.01 N.s/mm, 500 N.mm.s/rad)", size=N_DOF)
+                           "5.5: 0.01 N.s/mm, 500 N.mm.s/rad)", size=N_DOF, minimum=0.0)
         self.set_units("D", ("N.s/m",) * 3 + ("N.m.s/rad",) * 3)
         self.declare_signals()
 

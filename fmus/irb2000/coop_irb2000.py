@@ -46,7 +46,7 @@ class IRB2000(JointPlant):
         super().__init__(**kwargs)
         lower, upper = irb2000.JOINT_LIMITS
         self.add_parameter("T", T_DEFAULT, "s", "Joint time constant (thesis: none given)",
-                           size=N)
+                           size=N, minimum=0.0)
         self.add_parameter("q0", Q0_DEFAULT, "rad",
                            "Initial joint value (absolute angle; default: first trajectory row)",
                            size=N)

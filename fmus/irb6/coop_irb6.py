@@ -46,7 +46,7 @@ class IRB6(JointPlant):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.add_parameter("T", T_DEFAULT, "s", "Joint time constant (thesis: none given)",
-                           size=N)
+                           size=N, minimum=0.0)
         self.add_parameter("q0", Q0_DEFAULT, "rad",
                            "Initial joint value (default: first trajectory row)",
                            size=N)

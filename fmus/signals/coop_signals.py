@@ -42,7 +42,7 @@ class Signals(CoopSlave):
                            size=n, tunable=True)
         self.add_parameter("start", 0.0, "s", "Time the step, pulse, ramp or sine begins",
                            size=n)
-        self.add_parameter("duration", 0.0, "s", "Pulse duration", size=n)
+        self.add_parameter("duration", 0.0, "s", "Pulse duration", size=n, minimum=0.0)
         self.add_parameter("slope", 0.0, "1/s", "Ramp slope (output unit per second)", size=n)
         self.add_parameter("freq", 0.0, "Hz", "Sine frequency", size=n)
         self.add_parameter("phase", 0.0, "rad", "Sine phase at start", size=n)

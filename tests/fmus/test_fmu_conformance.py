@@ -243,6 +243,37 @@ def test_infinite_input_is_discard_naming_the_input(open_fmu):
     assert any("F_dist[2] = inf is not finite" in m for _, m in fmu.messages)
 
 
+#: The parameters that declare min = 0 (the FMI range importers check values against).
+DECLARED_MIN = {
+    "DirectForce": ("mass_est", "T_filter", "dead_zone", "Kc", "Ti", "Tt", "X_limit"),
+    "Impedance": ("mass_est", "T_filter", "dead_zone", "K", "D"),
+    "Admittance": ("mass_est", "T_filter", "dead_zone", "D"),
+    "BeamContact": ("beam_length", "K", "D", "K_rot", "mass", "noise_std", "force_range",
+                    "torque_range"),
+    "IRB6": ("T",), "IRB2000": ("T",), "Signals": ("duration",), "Trajectory": ()}
+
+
+@pytest.mark.parametrize("model", list(DECLARED_MIN))
+def test_a_declared_min_is_the_fmus_own_bound(open_fmu, model):
+    """Each parameter declaring min (and only those of DECLARED_MIN) has its default in
+    range, and a value below the min fails fmi2ExitInitializationMode naming it: the
+    range importers read is the one the FMU enforces."""
+    fmu = open_fmu(model)
+    md = fmu.md
+    with_min = {v.name: v for v in md.modelVariables if v.min is not None}
+    assert sorted({n.split("[")[0] for n in with_min}) == sorted(DECLARED_MIN[model])
+    for name, v in with_min.items():
+        assert float(v.start) >= float(v.min), name
+        fresh = open_fmu(model)
+        fresh.fmu.setupExperiment(startTime=0.0)
+        fresh.fmu.enterInitializationMode()
+        fresh.set({name: float(v.min) - 1.0})
+        with pytest.raises(FMICallException):
+            fresh.fmu.exitInitializationMode()
+        assert any(f"{name} = {float(v.min) - 1.0}" in m for _, m in fresh.messages), \
+            (name, fresh.messages)
+
+
 @pytest.mark.parametrize(("model", "values", "text"),
                          [("IRB2000", {"T[2]": 0.0}, "T[2] = 0.0 s must be positive"),
                           ("IRB6", {"T[5]": -1.0}, "T[5] = -1.0 s must be positive")])

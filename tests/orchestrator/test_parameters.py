@@ -6,6 +6,7 @@ higher hierarchy level override lower ones.
 """
 
 import shutil
+import warnings
 
 import pytest
 import sspwriter as w
@@ -350,3 +351,41 @@ def test_schema_error_in_external_ssv_names_its_line(make_package):
         f"allowed.",
         f"p.ssv:{line}: schema: {element}: The attribute 'value' is required but missing.",
     ]
+
+
+def test_a_value_outside_the_fmus_min_max_is_a_warning_at_its_binding(make_package,
+                                                                       test_fmus, tmp_path):
+    """FMI 2.0 (2.2.7): min and max are the range the FMU works in; a bound value outside
+    it is a warning at the binding (the FMU may still refuse it when it runs)."""
+    import io
+    import zipfile
+
+    out = io.BytesIO()
+    with zipfile.ZipFile(test_fmus["Gain"]) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                at = text.index("<Real", text.index('name="k"'))
+                data = (text[:at] + '<Real min="0" max="10"' + text[at + 5:]).encode()
+            zout.writestr(item, data)
+    bounded = tmp_path / "BoundedGain.fmu"
+    bounded.write_bytes(out.getvalue())
+    for value, said in [(-1.0, "is below the min = 0.0 its FMU declares"),
+                        (20.0, "is above the max = 10.0 its FMU declares"), (5.0, None)]:
+        text = w.ssd(w.system("root", [gain("g", inline(real("k", value)))]))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            params = params_of(make_package, text, fmus=(),
+                               extra={"resources/Gain.fmu": bounded})
+        assert params == {"g": {"k": value}}
+        ranged = [str(c.message) for c in caught if "its FMU declares" in str(c.message)]
+        if said is None:
+            assert ranged == []
+        else:
+            assert ranged == [f"{at_(text)}: g.k = {value!r} {said}"], ranged
+
+
+def at_(text):
+    line = w.line_of(text, '<ssv:Parameter name="k"')
+    return f"SystemStructure.ssd:{line} <Parameter>"
