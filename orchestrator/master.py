@@ -56,8 +56,9 @@ modelDescription.
 A status above ``fmi2Warning`` or an exception ends the run with a
 :class:`~orchestrator.errors.SimulationError` naming the component, the FMI function,
 the time and the FMU's log. :meth:`Master.close` terminates (when initialized and not
-failed) and frees every slave whatever happens. A slave that failed is not
-terminated (FMI 2.0 allows only ``fmi2FreeInstance`` and ``fmi2Reset`` there); the
+failed) and frees every slave whatever happens. A slave whose step returned
+``fmi2Discard`` is terminated too (its stepFailed state allows it); one that failed
+otherwise is not (FMI 2.0 allows only ``fmi2FreeInstance`` and ``fmi2Reset`` there); the
 instances of an FMU one of whose instances returned ``fmi2Fatal`` get no further call
 at all, as section 2.1.3 says (see :meth:`Master.close`).
 """
@@ -90,6 +91,18 @@ from orchestrator.transfer import GatherSpec, gather_call, sequence
 ALGORITHMS = ("jacobi", "gauss-seidel")
 LOOP_MODES = ("error", "iterate")
 TYPES = ("Real", "Integer", "Boolean")
+#: fmi2Discard.
+FMI2_DISCARD = 2
+
+
+def _failed_state(function: str, status: int | None) -> str:
+    """The state a failed call leaves its slave in: ``fatal`` (no call at all),
+    ``stepFailed`` after an ``fmi2DoStep`` that returned fmi2Discard (FMI 2.0, 4.2.4:
+    ``fmi2Terminate`` is still allowed there), else ``failed`` (only
+    ``fmi2FreeInstance``)."""
+    if status is not None and status >= FMI2_FATAL:
+        return "fatal"
+    return "stepFailed" if function == "fmi2DoStep" and status == FMI2_DISCARD else "failed"
 
 
 def _phase(function: str) -> int:
@@ -609,10 +622,7 @@ class Master:
 
     def _fail(self, component: str, function: str, status: int, time: float) -> None:
         when = self._when(component, function, time)
-        if status >= FMI2_FATAL:
-            self._state[component] = "fatal"
-        else:
-            self._state[component] = "failed"
+        self._state[component] = _failed_state(function, status)
         slave = self.slaves[component]
         raise SimulationError(f"component {component!r}: {function} returned "
                               f"{status_name(status)} {when}",
@@ -709,7 +719,8 @@ class Master:
         else:
             raise SimulationError(f"initialization of {self.config.name!r} reached no fixed "
                                   f"point in {self.max_iterations} passes (largest output "
-                                  f"change {change:.3g})", time=t)
+                                  f"change {change:.3g}, of {self._most_changed(before)})",
+                                  time=t)
         for name, slave in self.slaves.items():
             self._check(name, "fmi2ExitInitializationMode", slave.exit_initialization_mode,
                         time=t)
@@ -717,6 +728,19 @@ class Master:
         for port in self._ports.values():
             if port.getter is not None:
                 self._check(port.name, port.get_name, port.getter, time=t)
+
+    def _most_changed(self, before: list[np.ndarray]) -> str:
+        """The output whose value changed most from ``before`` (a copy of the value
+        buffers) to now, as ``component.variable``."""
+        best, where = -1.0, None
+        for kind, (old, new) in zip(TYPES, zip(before, self.values.values(),
+                                                strict=True), strict=True):
+            for slot, (a, b) in enumerate(zip(old.tolist(), new.tolist(), strict=True)):
+                change = _change([np.array([a])], [np.array([b])])
+                if change > best:
+                    best, where = change, (kind, slot)
+        names = {place: f"{c}.{v}" for (c, v), place in self._slots.items()}
+        return names.get(where, "?")
 
     def _set_bound(self, t: float, inputs: bool) -> None:
         """Set the values the package binds (parameters, or the inputs' start values)."""
@@ -1072,8 +1096,7 @@ class Master:
         phase = _phase(function)
         late = phase == 2 and kind == "status"  # as _run_jacobi: a raise is reported at t
         # Marked at once (an fmi2Fatal instance is never freed), whatever ends the run.
-        self._state[component] = ("fatal" if kind == "status" and what == FMI2_FATAL
-                                  else "failed")
+        self._state[component] = _failed_state(function, what if kind == "status" else None)
         return (phase, self._order[component], kind,
                 (component, function, what, t + h if late else t))
 
@@ -1221,7 +1244,8 @@ class Master:
         KeyboardInterrupt met on the way, again after every slave is done.
 
         First ``fmi2Terminate`` for every slave that left initialization mode and did not
-        fail (the FMI 2.0 co-simulation state machine allows it nowhere else), then
+        fail, or whose ``fmi2DoStep`` returned fmi2Discard (the FMI 2.0 co-simulation
+        state machine allows it nowhere else: stepComplete and stepFailed), then
         ``before_free`` (the run collects the FMUs' messages, those of the terminates
         included), then ``fmi2FreeInstance`` for every one, except the instances of an
         FMU one of whose instances returned ``fmi2Fatal`` (in a step or in its terminate)
@@ -1264,7 +1288,7 @@ class Master:
 
     def _terminate_one(self, name: str, slave, fatal: set, problems: list[str]) -> None:
         """``fmi2Terminate`` where allowed (:meth:`close`); a Fatal one marks the FMU."""
-        if self._state.get(name) != "initialized" or _home(slave) in fatal:
+        if self._state.get(name) not in ("initialized", "stepFailed") or _home(slave) in fatal:
             return
         try:
             status = slave.terminate()

@@ -25,6 +25,7 @@ class MockSlave:
                  step: Callable | None = None, compute: Callable | None = None,
                  feedthrough: dict[str, tuple[str, ...]] | None = None,
                  fail_at: float | None = None, raise_at: float | None = None,
+                 fail_status: int = 3,
                  integers: dict[str, int] | None = None):
         self.name = name
         self.messages: list[str] = []
@@ -36,6 +37,7 @@ class MockSlave:
         self._step = step or (lambda v, t, h: None)
         self._compute = compute or (lambda v: None)
         self.fail_at = fail_at
+        self.fail_status = fail_status  # what a step from fail_at returns (3: fmi2Error)
         self.raise_at = raise_at
         variables = {}
         feedthrough = feedthrough or {}
@@ -99,7 +101,7 @@ class MockSlave:
                 raise RuntimeError(f"{self.name} exploded at {t}")
             if self.fail_at is not None and t >= self.fail_at - 1e-12:
                 self.messages.append(f"[fmi2Error] {self.name}: refusing to step at t = {t:g}")
-                return 3
+                return self.fail_status
             self._step(self.v, t, h)
             return 0
 

@@ -257,6 +257,20 @@ def test_a_loop_of_initialization_mode_only_is_iterated_to_its_fixed_point(algor
     np.testing.assert_allclose(result["d.y"], 2.0, rtol=1e-9)
 
 
+def test_an_initialization_loop_that_diverges_names_an_output_of_it():
+    # a.y = 1 + 2*a.u, a.u = d.y = d.u = a.y in initialization mode: no fixed point.
+    slaves = {"d": SteadyDelay("d"),
+              "a": MockSlave("a", inputs={"u": 0.0}, outputs={"y": 0.0},
+                             compute=lambda v: v.__setitem__("y", 1.0 + 2.0 * v["u"]),
+                             feedthrough={"y": ("u",)})}
+    config = system(slaves, [("a.y", "d.u"), ("d.y", "a.u")])
+    with pytest.raises(SimulationError, match=r"initialization of 'mock' reached no fixed "
+                                              r"point in 100 passes \(largest output change "
+                                              r"[0-9.e+-]+, of (a|d)\.y\)"):
+        simulate_system(config, slaves, stop_time=0.1, step_size=0.1)
+    assert all(s.freed == 1 for s in slaves.values())
+
+
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_failure_names_component_time_log_keeps_rows_and_frees_all(tmp_path, algorithm):
     slaves, links = chain(1)
@@ -278,6 +292,21 @@ def test_failure_names_component_time_log_keeps_rows_and_frees_all(tmp_path, alg
     assert all(s.freed == 1 for s in slaves.values())
     assert slaves["bad"].terminated == 0  # fmi2Terminate is not allowed after fmi2Error
     assert slaves["i1"].terminated == 1
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_step_that_returned_discard_is_terminated_then_freed(algorithm):
+    """FMI 2.0 (4.2.4): after an fmi2DoStep that returned fmi2Discard the slave is in
+    stepFailed, where fmi2Terminate is allowed (after fmi2Error it is not)."""
+    slaves, links = chain(1)
+    slaves["bad"] = MockSlave("bad", inputs={"u": 0.0}, outputs={"y": 0.0}, fail_at=0.5,
+                              fail_status=2)
+    links.append(("i1.x", "bad.u"))
+    with pytest.raises(SimulationError, match=r"component 'bad': fmi2DoStep returned "
+                                              r"fmi2Discard in the step from t = 0\.5 s"):
+        simulate_system(system(slaves, links), slaves, stop_time=1.0, step_size=0.1,
+                        algorithm=algorithm)
+    assert [(s.terminated, s.freed) for s in slaves.values()] == [(1, 1)] * 3
 
 
 def test_raising_slave_is_reported_and_everything_freed():

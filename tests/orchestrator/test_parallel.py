@@ -290,7 +290,8 @@ def test_an_observer_that_raises_during_a_failing_worker_step(tmp_path, test_fmu
                                                               monkeypatch, mode):
     # The row of step k-1 is recorded while step k runs: when its observer raises and
     # step k fails in the worker, the run reports the observer's error (as with one
-    # process, where step k never runs) and the failed instance gets no fmi2Terminate.
+    # process, where step k never runs); the failed instance gets fmi2Terminate after its
+    # fmi2Discard (mode 0: stepFailed allows it), none after fmi2Fatal (mode 1).
     ssp = fail_package(tmp_path, test_fmus, mode)
     h = 0.0007  # chunks of 7 steps; f fails in step 715 (t = 0.5005 s), inside a chunk
     original = MemoryObserver.observe
@@ -306,7 +307,8 @@ def test_an_observer_that_raises_during_a_failing_worker_step(tmp_path, test_fmu
                         lambda self: terminated.append(self.name) or real_terminate(self))
     with pytest.raises(SspError, match="simulated"):
         run(ssp, step_size=h, jobs=2, placement={"f": 1, "src": 0, "i": 0})
-    assert terminated == []  # f failed in the step the error cut; no other is in a worker
+    # f failed in the step the error cut; no other is in a worker.
+    assert terminated == (["f"] if mode == 0 else [])
     assert_all_ended(workers)
 
 
