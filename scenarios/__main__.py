@@ -7,7 +7,8 @@ demo  run the default experiment (admittance control, F_ref = 0, 10 N pulse: Fig
       write its CSV, plot and 3D animation, and print where they are.
 all   run all 14 experiments, write results/<experiment>.csv and .png and
       results/summary.csv.
-run   run the named experiments only.
+run   run the named experiments only; their rows of results/summary.csv are replaced,
+      the others kept.
 """
 
 from __future__ import annotations
@@ -240,9 +241,12 @@ def _command(args, overrides: dict) -> int:
         except (SspError, OSError, RoboticsError) as exc:
             exc.experiment = e.name  # for main's message
             raise
-    if args.command == "all":
-        in_order = {e.name: results[e.name] for e in chosen}  # the figures' order
-        print(f"summary: {write_summary(in_order, args.out / 'summary.csv')}")
+    # The figures' order; a run without a step (stop = start) has no figures.
+    in_order = {e.name: results[e.name] for e in chosen if len(results[e.name]) > 1}
+    if in_order:
+        merge = args.command != "all"  # `run`: its rows replace theirs, others are kept
+        print(f"summary: {write_summary(in_order, args.out / 'summary.csv', merge=merge)}"
+              + (f" (the rows of {', '.join(in_order)})" if merge else ""))
     return 0
 
 

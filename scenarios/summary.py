@@ -34,16 +34,28 @@ def summary_rows(results: dict[str, object]) -> list[dict[str, object]]:
     return rows
 
 
-def write_summary(results: dict[str, object], path: Path) -> Path:
+def write_summary(results: dict[str, object], path: Path, merge: bool = False) -> Path:
     """``summary.csv``: one row per experiment, blank where a figure does not apply; each
-    figure's header names its unit, ``rms_F[4] (N.m)``."""
+    figure's header names its unit, ``rms_F[4] (N.m)``.
+
+    ``merge``: the rows of ``results`` replace those of the same experiments in an
+    existing ``path`` with the same header, whose other rows are kept; all of them in
+    the order of the thesis' figures (``scenarios run`` of a few experiments)."""
     rows = summary_rows(results)
+    keys = list(rows[0])
+    header = [k if k in ("experiment", "figure") else f"{k} ({unit(k)})" for k in keys]
+    lines = {row["experiment"]: [f"{v:.6g}" if isinstance(v, float) and not math.isnan(v)
+                                 else ("" if isinstance(v, float) else v)
+                                 for v in (row[k] for k in keys)] for row in rows}
+    if merge and path.is_file():
+        with open(path, newline="") as f:
+            kept = list(csv.reader(f))
+        if kept and kept[0] == header:
+            lines = {row[0]: row for row in kept[1:] if row} | lines
+    order = {e.name: i for i, e in enumerate(ex.all_experiments())}
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        keys = list(rows[0])
-        w.writerow([k if k in ("experiment", "figure") else f"{k} ({unit(k)})" for k in keys])
-        for row in rows:
-            values = (row[k] for k in keys)
-            w.writerow([f"{v:.6g}" if isinstance(v, float) and not math.isnan(v) else
-                        ("" if isinstance(v, float) else v) for v in values])
+        w.writerow(header)
+        for name in sorted(lines, key=lambda n: order.get(n, len(order))):
+            w.writerow(lines[name])
     return path

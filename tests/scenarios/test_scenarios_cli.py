@@ -118,3 +118,23 @@ def test_the_plot_title_says_what_the_run_changed(tmp_path):
                        {"parameter_sets": [tmp_path / "my_gains.ssv"], "parameters": values}) \
         == ("step 0.002 s, stop 10 s, gauss-seidel, my_gains.ssv, irb6.q0[1]=0.25, "
             "controller.D[1]=350, contact.K[1]=8000, trajectory t.csv")
+
+
+def test_run_replaces_its_rows_of_the_summary_and_keeps_the_others(ssp_package, tmp_path):
+    import csv
+
+    def rows():
+        with open(tmp_path / "summary.csv", newline="") as f:
+            return {r["experiment"]: r for r in csv.DictReader(f)}
+
+    common = ["--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time", "0.2"]
+    assert main(["run", "impedance_fref0", *common]) == 0
+    assert list(rows()) == ["impedance_fref0"]
+    assert main(["run", "position_fref0", *common]) == 0
+    first = rows()
+    assert list(first) == ["position_fref0", "impedance_fref0"]  # the figures' order
+    assert main(["run", "position_fref0", *common, "--set", "contact.K[1]=8000"]) == 0
+    again = rows()
+    assert again["impedance_fref0"] == first["impedance_fref0"]
+    key = "rms_F[1] (N)"
+    assert float(again["position_fref0"][key]) > 1.5 * float(first["position_fref0"][key])
