@@ -303,8 +303,7 @@ def _load_component(flat: Flat, comp: FlatComponent) -> None:
     try:
         md = model_description(path)
     except Exception as exc:  # noqa: BLE001 - fmpy raises bare Exception for bad XML
-        kind = {".ssd": f" (an SSD file: give the component type={SSD_TYPE!r}; without a "
-                        f"type it is an FMU)",
+        kind = {".ssd": f" (an SSD file: an SSD component needs type={SSD_TYPE!r})",
                 ".ssp": " (an SSP package: nested packages are not supported; give its "
                         f"SSD file with type={SSD_TYPE!r})"}.get(path.suffix.lower(), "")
         flat.problem(d.location, f"{who}: cannot read the modelDescription.xml of "
@@ -383,7 +382,9 @@ def _key(flat: Flat, path: tuple, system: SystemDef, element: str | None, connec
         hint = "" if var is None else (
             f" (its FMU has a variable {connector!r}, {var.causality}: SSP connects only the "
             f"connectors a component declares; add <ssd:Connector name={connector!r} "
-            f"kind={var.causality!r}>)")
+            f"kind={var.causality!r}>)" if var.causality in _KIND_CAUSALITY.values() else
+            f" (its FMU has a variable {connector!r}, but of causality {var.causality!r}, "
+            "which no connector reaches)")
         flat.problem(conn.location, f"{side} {full}.{connector}: unknown connector "
                                     f"{connector!r} of {element!r}{hint}")
         return None
@@ -918,13 +919,16 @@ def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
             return None
     table = {}
     dst_names = {v: n for n, v in dst.items()}
-    renamed = []  # items whose value names another item of the target type
+    renamed = []  # items no map took whose value names another item of the target type
     for name, value in src.items():
         current = value
+        mapped = False  # a map entry took the item (its name on arrival is the map's)
         for m, where in maps:
             if m.kind == "Integer":
+                mapped = mapped or current in m.entries
                 current = int(m.entries.get(current, current))
             elif names.get(current) in m.entries:
+                mapped = True
                 label = m.entries[names[current]]
                 current = dst.get(label, src.get(label))
                 if current is None:
@@ -938,7 +942,7 @@ def _value_table(flat: Flat, maps: tuple[tuple[ValueMap, Location], ...],
             return None
         if current != value:
             table[value] = current
-        elif dst_names.get(current) != name:
+        elif not mapped and dst_names.get(current) != name:
             renamed.append(f"{name} ({value}) arrives as {dst_names[current]}")
     if renamed:
         flat.warnings.append(

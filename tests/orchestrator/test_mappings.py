@@ -179,6 +179,12 @@ def test_an_enumeration_connected_to_another_type_by_value_is_a_warning(tmp_path
         result = run(package(by_name), algorithm="gauss-seidel")
     assert not [c for c in caught if "pass by value" in str(c.message)]
     assert (result["t2.i_out"] == 7).all()  # high of Level
+    # A map entry that takes an item to one of the same value is the user's choice.
+    same_value = w.value_map("Enumeration", [("low", "off"), ("high", "high"), ("off", "off")])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run(package(same_value), algorithm="gauss-seidel")
+    assert not [c for c in caught if "pass by value" in str(c.message)]
 
 
 def test_maps_that_do_not_fit_are_named(tmp_path, test_fmus, c_fmu):

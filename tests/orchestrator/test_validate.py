@@ -88,8 +88,8 @@ def test_an_undeclared_connector_of_an_fmu_variable_says_to_declare_it(make_pack
 
 
 @pytest.mark.parametrize("source,hint", [
-    ("resources/sub.ssd", "(an SSD file: give the component "
-                          "type='application/x-ssp-definition'; without a type it is an FMU)"),
+    ("resources/sub.ssd", "(an SSD file: an SSD component needs "
+                          "type='application/x-ssp-definition')"),
     ("resources/sub.ssp", "(an SSP package: nested packages are not supported; give its SSD "
                           "file with type='application/x-ssp-definition')")])
 def test_a_component_without_type_whose_source_is_no_fmu_says_what_it_is(make_package,
