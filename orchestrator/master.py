@@ -20,14 +20,17 @@ integer counter, so that no rounding accumulates over the steps). ``fmi2DoStep``
 has the slave integrate up to ``t_k + h_k``, which must be the next communication point,
 and ``t_k + h_k`` is ``t_k+1``: exactly wherever the difference is exact (Sterbenz's
 lemma, ``t_k+1 / 2 <= t_k``, and trivially from 0: every step of a run from ``t0 = 0``).
-Where it is not (the first steps from a negative start), no double may give the sum
-(every sum a tie that rounds away from it): the step then ends at the sum ``t_k +
-h_k``, an ulp off the grid, and the next one starts there, so that each step starts
-where the last one ended as FMI 2.0 has it; no error accumulates, as the point after is
-``t0 + (k+1) h`` again. With ``h_k = h`` the step would end an ulp short of the next
-point (``9*0.3 + 0.3`` is below ``3.0``) and an FMU's event at exactly ``3.0 s`` fell into
-the step after. ``h_k`` differs from ``h`` in its last bits only; a stop time between two
-grid points gets a last, shorter step (``end_time`` of :meth:`Master.simulate`).
+Where it is not (the first steps from a start below ``h``, negative or not, and a last
+step cut short), no double may give the sum (every sum a tie that rounds away from
+it): the step then ends at the sum ``t_k + h_k``, an ulp off the grid, and the next one
+starts there, so that each step starts where the last one ended as FMI 2.0 has it; no
+error accumulates, as the point after is ``t0 + (k+1) h`` again. A last step that would
+so end an ulp after the stop time is made an ulp shorter: FMI 2.0 (fmi2SetupExperiment)
+has an FMU refuse to compute past its stop time. With ``h_k = h`` the step would end an
+ulp short of the next point (``9*0.3 + 0.3`` is below ``3.0``) and an FMU's event at
+exactly ``3.0 s`` fell into the step after. ``h_k`` differs from ``h`` in its last bits
+only; a stop time between two grid points gets a last, shorter step (``end_time`` of
+:meth:`Master.simulate`).
 
 - Jacobi: every component sets its inputs from the outputs of ``t_k``, then every
   component steps, then every component's outputs are read. Each connection adds one
@@ -65,6 +68,7 @@ at all, as section 2.1.3 says (see :meth:`Master.close`).
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -997,6 +1001,9 @@ class Master:
                     t_next = end
                 dt = t_next - t
                 t_next = t + dt  # where the FMU ends the step (module docstring)
+                if t_next > end:  # a rounded last step: not past the stop time
+                    dt = math.nextafter(dt, 0.0)
+                    t_next = t + dt
                 for f in gathers:
                     f()
                 for f in setters:
@@ -1139,6 +1146,9 @@ class Master:
                 t_next = min(t0 + (k + 1) * h, end)
                 dt = t_next - t
                 t_next = t + dt  # where the FMU ends the step (module docstring)
+                if t_next > end:  # a rounded last step: not past the stop time
+                    dt = math.nextafter(dt, 0.0)
+                    t_next = t + dt
                 gathers, setters, steppers, getters, fill = steps[k & 1]
                 command = STEP_B if k & 1 else STEP
                 for worker, _, _ in workers:
@@ -1210,6 +1220,9 @@ class Master:
                     t_next = end
                 dt = t_next - t
                 t_next = t + dt  # where the FMU ends the step (module docstring)
+                if t_next > end:  # a rounded last step: not past the stop time
+                    dt = math.nextafter(dt, 0.0)
+                    t_next = t + dt
                 for stage in stages:
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:

@@ -101,6 +101,23 @@ def test_each_step_starts_where_the_last_one_ended_on_a_grid_from_a_negative_sta
     assert times[-1] == 1.0 and times[2] != t2
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_rounded_last_step_does_not_end_after_the_stop_time(algorithm):
+    """Cut short to the stop time, this grid's last step has no double h with t + h =
+    stop, and t + (stop - t) is an ulp after it: FMI 2.0 has an FMU refuse to compute
+    past its stop time, so the step is an ulp shorter and ends just before."""
+    t0, h, stop = -0.05119028594279199, 0.287009298246638, 0.4933862616501075
+    t1 = t0 + h
+    assert t1 + (stop - t1) > stop  # the case is the rounded one
+    calls = []
+    slave = MockSlave("c", outputs={"y": 0.0}, step=lambda v, t, dt: calls.append((t, dt)))
+    result = simulate_system(system({"c": slave}, []), {"c": slave}, start_time=t0,
+                             stop_time=stop, step_size=h, algorithm=algorithm)
+    times = result["time"].tolist()
+    assert [t + dt for t, dt in calls] == times[1:]
+    assert times[-1] <= stop and stop - times[-1] <= math.ulp(stop)
+
+
 def test_an_end_time_outside_the_last_step_is_refused():
     slaves, links = chain(1)
     config = system(slaves, links)
