@@ -263,12 +263,14 @@ def extract_fmu(fmu: str | Path, directory: str | Path) -> Path:
 # --- logging ----------------------------------------------------------------------------
 
 class MessageLog:
-    """One instance's log lines, ``[fmi2Warning] name: text``: the first ``keep // 2`` and
-    the last ``keep - keep // 2`` are kept, and those in between counted by status. The
-    first show when trouble started, the last how the run ended.
+    """One instance's log lines, ``[fmi2Warning] name: text``: the first ``keep // 2``
+    lines of status fmi2Warning and above and the last ``keep - keep // 2`` lines of any
+    status are kept, and the warnings and errors in between counted by status. The first
+    show when trouble started, the last how the run ended; fmi2OK and fmi2Pending lines
+    (an FMU's debug chatter) only ever go to the last.
 
     Iterating gives the kept lines in order, with one line for the dropped ones where
-    they were: ``[dropped] contact: 6200 messages not kept (6200 fmi2Warning); the first
+    they were: ``[dropped] contact: 6200 messages not kept (fmi2Warning 6200); the first
     500 and the last 500 are`` (:func:`dropped_counts` reads it back).
     """
 
@@ -277,16 +279,19 @@ class MessageLog:
         self.head: list[str] = []
         self._head_size = keep // 2
         self.tail: deque[str] = deque(maxlen=keep - keep // 2)
-        #: Status name (``fmi2Warning``) -> lines not kept.
+        #: Status name (``fmi2Warning``) -> lines of fmi2Warning and above not kept.
         self.dropped: dict[str, int] = {}
 
     def append(self, line: str) -> None:
-        if len(self.head) < self._head_size:
+        quiet = line.startswith(QUIET)
+        if not quiet and len(self.head) < self._head_size:
             self.head.append(line)
             return
         if len(self.tail) == self.tail.maxlen:  # the oldest of the tail goes
-            status = self.tail[0][1:self.tail[0].find("]")]
-            self.dropped[status] = self.dropped.get(status, 0) + 1
+            old = self.tail[0]
+            if not old.startswith(QUIET):
+                status = old[1:old.find("]")]
+                self.dropped[status] = self.dropped.get(status, 0) + 1
         self.tail.append(line)
 
     def __iter__(self):
@@ -300,6 +305,10 @@ class MessageLog:
 
     def __len__(self) -> int:
         return len(self.head) + bool(self.dropped) + len(self.tail)
+
+
+#: The line starts of an FMU's chatter, not its warnings (``[fmi2OK] name: text``).
+QUIET = ("[fmi2OK]", "[fmi2Pending]")
 
 
 _DROPPED = re.compile(r"(\w+) (\d+)")

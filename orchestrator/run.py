@@ -9,7 +9,8 @@ structured array, ``time`` first, then one float64 field per recorded
 Experiment rule. Start time: ``start_time`` argument, else the SSD DefaultExperiment
 ``startTime``, else 0 s. Stop time: ``stop_time`` argument, else the SSD
 ``stopTime``, else an error. Step size: ``step_size`` argument, else the SSD
-(``stepSize`` annotation of its DefaultExperiment or system), else the smallest
+(a ``FixedStepMaster stepSize`` or OSP ``baseStepSize`` annotation of its
+DefaultExperiment or system), else the smallest
 ``DefaultExperiment stepSize`` of the FMUs, else an error. The number of steps is
 ``n``, the most whose end ``start + n*h`` is not after ``stop`` by more than ``1e-9 h``
 (so 0.7 s / 0.1 s is 7 steps; a last point just after ``stop`` is taken as ``stop``).
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.build import ModelInfo, instantiate, read_model_info
+from orchestrator.build import QUIET, ModelInfo, instantiate, read_model_info
 from orchestrator.config import SystemConfig
 from orchestrator.errors import SimulationError, SspError, SspWarning
 from orchestrator.master import Master, Slave
@@ -256,11 +257,6 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
     return memory.result() if memory is not None else None
 
 
-#: The log lines :func:`fmu_messages` leaves out (as :func:`orchestrator.build._log_message`
-#: writes them: ``[status] instance: text``).
-_QUIET = ("[fmi2OK]", "[fmi2Pending]")
-
-
 def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
     """Every slave's kept log lines of status fmi2Warning and above, component by
     component (the first and the last of each, with a ``[dropped]`` line counting the
@@ -268,7 +264,7 @@ def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
     lines = []
     for slave in slaves.values():
         try:
-            lines.extend(m for m in slave.messages if not m.startswith(_QUIET))
+            lines.extend(m for m in slave.messages if not m.startswith(QUIET))
         except Exception:  # noqa: BLE001 - a dead worker's messages are in the error
             pass
     return lines

@@ -385,3 +385,25 @@ def test_a_pythonfmu_fmu_under_a_path_pythonfmu_cannot_decode_is_an_error(tmp_pa
                           capture_output=True, text=True, cwd=tmp_path,
                           env=dict(os.environ, TMPDIR=str(spaced)))
     assert done.returncode == 0, done.stderr
+
+
+def test_an_fmus_chatter_neither_pushes_out_its_first_warnings_nor_counts_as_them():
+    """fmi2OK lines (debug logging) go to the log's tail only: the head keeps the first
+    warnings, and a [dropped] line counts warnings and errors only."""
+    from orchestrator.build import MessageLog
+    from orchestrator.cli import _fmu_warnings, _warning_count
+
+    log = MessageLog("c", keep=4)
+    for k in range(10):
+        log.append(f"[fmi2OK] c: chatter {k}")
+    assert list(log) == [f"[fmi2OK] c: chatter {k}" for k in (8, 9)]
+    assert _warning_count(_fmu_warnings(list(log))) == 0
+    for k in range(5):
+        log.append(f"[fmi2Warning] c: warning {k}")
+        log.append(f"[fmi2OK] c: chatter after {k}")
+    kept = list(log)
+    assert kept[:2] == ["[fmi2Warning] c: warning 0", "[fmi2Warning] c: warning 1"]
+    assert kept[2] == ("[dropped] c: 2 messages not kept (fmi2Warning 2); the first 2 and "
+                       "the last 2 are")
+    assert kept[3:] == ["[fmi2Warning] c: warning 4", "[fmi2OK] c: chatter after 4"]
+    assert _warning_count(_fmu_warnings(kept)) == 5
