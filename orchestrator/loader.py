@@ -2,9 +2,10 @@
 
 Experiment rule (documented for ``orchestrator run``): start time is the SSD
 ``DefaultExperiment startTime``, else 0 s; stop time is its ``stopTime``, else None;
-step size is the first ``stepSize`` attribute inside a ``DefaultExperiment`` (else
-top-level ``System``) annotation, else the smallest ``DefaultExperiment stepSize`` of
-the FMUs, else None. The command line overrides all three.
+step size is the ``stepSize`` of a ``FixedStepMaster`` (or OSP's ``baseStepSize``) in
+an annotation of the ``DefaultExperiment`` (else of the top-level ``System``), else the
+smallest ``DefaultExperiment stepSize`` of the FMUs, else None. The command line
+overrides all three.
 
 The returned configuration points at FMU files inside the package. For an ``.ssp``
 archive they live in a temporary extraction folder kept alive by the configuration

@@ -722,8 +722,11 @@ def read_ssd(path: Path, display: str) -> SsdDocument:
             _finite(exp, "startTime", display, problems),
             _finite(exp, "stopTime", display, problems),
             _step_size(exp, display, problems, tolerated), _loc(display, exp))
-    system_step = _step_size(system_elem, display, problems, tolerated)
-    if experiment.step_size is None:
+    # The system's annotation gives the step only when the experiment's does not (its
+    # malformed step is then no problem); its foreign stepSize attributes are warned of.
+    unused = experiment.step_size is not None
+    system_step = _step_size(system_elem, display, [] if unused else problems, tolerated)
+    if not unused:
         experiment.step_size = system_step
     for dictionaries in system_elem.iter(f"{{{SSD}}}SignalDictionaries"):
         # Inert without a SignalDictionaryReference, which is refused (_system).

@@ -245,6 +245,14 @@ def test_a_step_size_attribute_of_another_annotation_is_not_the_step_size(tmp_pa
     assert read_ssd(write(tmp_path, text), "x.ssd").experiment.step_size == 0.002
 
 
+def test_the_systems_step_annotation_is_not_read_when_the_experiment_has_one(tmp_path):
+    annotations = ('<ssd:Annotations>\n<ssc:Annotation type="org.example.master">'
+                   '<FixedStepMaster stepSize="oops"/></ssc:Annotation>\n</ssd:Annotations>\n')
+    text = w.ssd(w.system("root", [], annotations=annotations), stop=1.0, step_annotation=0.1)
+    doc = read_ssd(write(tmp_path, text), "x.ssd")
+    assert doc.experiment.step_size == 0.1 and doc.problems == []
+
+
 def test_step_size_of_an_osp_fixed_step_algorithm(tmp_path):
     # As libcosim writes and reads it (its ssp_parser: DefaultExperiment annotation of
     # type com.opensimulationplatform, osp:Algorithm/osp:FixedStepAlgorithm).
