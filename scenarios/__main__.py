@@ -27,7 +27,7 @@ from robotics.errors import RoboticsError
 from scenarios import experiments as ex
 from scenarios import sspfiles
 from scenarios.plots import plot_run
-from scenarios.summary import twins, write_summary
+from scenarios.summary import changed_column, twins, write_summary
 
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
@@ -244,11 +244,55 @@ def _command(args, overrides: dict) -> int:
     # The figures' order; a run without a step (stop = start) has no figures.
     in_order = {e.name: results[e.name] for e in chosen if len(results[e.name]) > 1}
     if in_order:
-        merge = args.command != "all"  # `run`: its rows replace theirs, others are kept
-        print(f"summary: {write_summary(in_order, args.out / 'summary.csv', merge=merge)}"
-              + (f" (the rows of {', '.join(in_order)})" if merge else ""))
+        _summarize(args, in_order, run_changes(args.step_size, args.stop_time,
+                                               args.algorithm, overrides))
     return 0
 
+
+def _summarize(args, done: dict[str, object], changed: str) -> None:
+    """Write the figures of the runs ``done`` to ``summary.csv`` in ``--out``.
+
+    For ``run``, their rows replace theirs and the others are kept. A figure that needs
+    a twin (the same run without the pulse, or with F_ref = 0) takes it from this
+    command, else from its CSV in ``--out`` when its row says it was run with the same
+    changes (the ``changed`` column), else stays blank. A kept row measured against a
+    twin this command ran again is measured again from its CSV when it was run with the
+    same changes, and removed otherwise (its figures would mix two settings)."""
+    from orchestrator.record import read_csv
+
+    path = args.out / "summary.csv"
+    marks = dict.fromkeys(done, changed)
+    if args.command == "all":
+        print(f"summary: {write_summary(done, path, changed=marks)}")
+        return
+    before = changed_column(path)
+
+    def usable(name: str) -> bool:
+        return before.get(name) == changed and (args.out / f"{name}.csv").is_file()
+
+    pool = dict(done)
+    dependents = [e.name for e in ex.all_experiments() if e.name not in done
+                  and e.name in before and any(t is not None and t.name in done
+                                               for t in twins(e))]
+    again = [name for name in dependents if usable(name)]
+    gone = [name for name in dependents if name not in again]
+    for name in again:
+        pool[name] = read_csv(args.out / f"{name}.csv")
+    for name in [*done, *again]:
+        for twin in twins(ex.experiment(name)):
+            if twin is None or twin.name in pool:
+                continue
+            if usable(twin.name):
+                pool[twin.name] = read_csv(args.out / f"{twin.name}.csv")
+            elif name in done:
+                print(f"note: the summary's figures of {name} that compare it with "
+                      f"{twin.name} are blank: run both in one command", file=sys.stderr)
+    if gone:
+        print(f"note: the summary's rows of {', '.join(gone)} are removed: they were "
+              "measured against a run this command made with other changes",
+              file=sys.stderr)
+    written = write_summary(pool, path, [*done, *again], marks, merge=True, drop=gone)
+    print(f"summary: {written} (the rows of {', '.join([*done, *again])})")
 
 if __name__ == "__main__":
     from orchestrator.process import exit_process

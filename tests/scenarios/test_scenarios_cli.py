@@ -120,21 +120,38 @@ def test_the_plot_title_says_what_the_run_changed(tmp_path):
             "controller.D[1]=350, contact.K[1]=8000, trajectory t.csv")
 
 
-def test_run_replaces_its_rows_of_the_summary_and_keeps_the_others(ssp_package, tmp_path):
+def test_run_replaces_its_rows_of_the_summary_and_keeps_the_others(ssp_package, tmp_path,
+                                                                   capsys):
     import csv
 
     def rows():
         with open(tmp_path / "summary.csv", newline="") as f:
             return {r["experiment"]: r for r in csv.DictReader(f)}
 
-    common = ["--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time", "0.2"]
+    common = ["--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time", "2.7"]
     assert main(["run", "impedance_fref0", *common]) == 0
     assert list(rows()) == ["impedance_fref0"]
-    assert main(["run", "position_fref0", *common]) == 0
+    assert rows()["impedance_fref0"]["changed"] == "stop 2.7 s"
+    assert main(["run", "position_fref0", "position_fref0_pulse", *common]) == 0
     first = rows()
-    assert list(first) == ["position_fref0", "impedance_fref0"]  # the figures' order
+    assert list(first) == ["position_fref0", "impedance_fref0", "position_fref0_pulse"]
+    peak = "pulse_peak (m)"
+    assert first["position_fref0_pulse"][peak] != ""  # measured against its twin
+    # Alone, the pulse run takes its twin from the CSV the same changes wrote.
+    assert main(["run", "position_fref0_pulse", *common]) == 0
+    assert rows()["position_fref0_pulse"][peak] == first["position_fref0_pulse"][peak]
+    # The twin again with other changes: the pulse run's row, measured against the old
+    # twin, goes; the other rows stay.
+    capsys.readouterr()
     assert main(["run", "position_fref0", *common, "--set", "contact.K[1]=8000"]) == 0
+    assert "rows of position_fref0_pulse are removed" in capsys.readouterr().err
     again = rows()
+    assert list(again) == ["position_fref0", "impedance_fref0"]
     assert again["impedance_fref0"] == first["impedance_fref0"]
+    assert again["position_fref0"]["changed"] == "stop 2.7 s, contact.K[1]=8000"
     key = "rms_F[1] (N)"
     assert float(again["position_fref0"][key]) > 1.5 * float(first["position_fref0"][key])
+    # Now the pulse run alone has no twin of its changes: its pulse figures are blank.
+    assert main(["run", "position_fref0_pulse", *common]) == 0
+    assert "compare it with position_fref0 are blank" in capsys.readouterr().err
+    assert rows()["position_fref0_pulse"][peak] == ""
