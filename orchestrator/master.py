@@ -737,10 +737,9 @@ class Master:
         """The output whose value changed most from ``before`` (a copy of the value
         buffers) to now, as ``component.variable``."""
         best, where = -1.0, None
-        for kind, (old, new) in zip(TYPES, zip(before, self.values.values(),
-                                                strict=True), strict=True):
-            for slot, (a, b) in enumerate(zip(old.tolist(), new.tolist(), strict=True)):
-                change = _change([np.array([a])], [np.array([b])])
+        for kind, old, new in zip(TYPES, before, self.values.values(), strict=True):
+            for slot in range(len(old)):
+                change = _change([old[slot:slot + 1]], [new[slot:slot + 1]])
                 if change > best:
                     best, where = change, (kind, slot)
         names = {place: f"{c}.{v}" for (c, v), place in self._slots.items()}
