@@ -14,8 +14,8 @@ import numpy as np  # noqa: E402
 from scenarios.metrics import column, deviation, reference, wrench  # noqa: E402
 
 _COLORS = ("tab:blue", "tab:green", "tab:red")
-#: Characters a title line holds before it wraps.
-TITLE_WIDTH = 95
+#: Characters a title line holds before it wraps (8 in at 10 pt hold about 115).
+TITLE_WIDTH = 105
 
 
 def plot_run(result: np.ndarray, title: str, path: Path,
@@ -72,8 +72,9 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     subtitle = "contact wrench of the beam on the gripper, contact frame"
     if ref_twin is not None:
         subtitle += ";\nresponse to F_ref: this run minus the same run with F_ref = 0"
-    # Wrapped to the figure's width (8 in at 10 pt: about 95 characters a line).
-    lines = [textwrap.fill(line, TITLE_WIDTH) for line in f"{title}\n{subtitle}".split("\n")]
+    # Wrapped to the figure's width, never inside "Fig. 5.12" (a no-break space).
+    text = f"{title}\n{subtitle}".replace("Fig. ", "Fig.\u00a0")
+    lines = [textwrap.fill(line, TITLE_WIDTH) for line in text.split("\n")]
     fig.suptitle("\n".join(lines), fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

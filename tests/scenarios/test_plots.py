@@ -64,3 +64,4 @@ def test_a_long_title_wraps_inside_the_figure(monkeypatch, tmp_path):
     lines = text.get_text().split("\n")
     assert max(map(len, lines)) <= plots.TITLE_WIDTH
     assert " ".join(lines).replace("  ", " ").startswith(title.split("\n")[0][:60])
+    assert "Fig.\u00a05.16)" in lines[1]  # not broken between "Fig." and its number
