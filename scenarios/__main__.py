@@ -7,8 +7,8 @@ demo  run the default experiment (admittance control, F_ref = 0, 10 N pulse: Fig
       write its CSV, plot and 3D animation, and print where they are.
 all   run all 14 experiments, write results/<experiment>.csv and .png and
       results/summary.csv.
-run   run the named experiments only; their rows of results/summary.csv are replaced,
-      the others kept.
+run   run the named experiments only, and write their figures to
+      results/summary_run.csv.
 """
 
 from __future__ import annotations
@@ -20,14 +20,19 @@ import time
 import warnings
 from pathlib import Path
 
-from orchestrator.cli import add_override_arguments, show_warning, stop_on_signals
+from orchestrator.cli import (
+    add_override_arguments,
+    join_negative_numbers,
+    show_warning,
+    stop_on_signals,
+)
 from orchestrator.cli import overrides as override_kwargs
 from orchestrator.errors import Interrupted, SspError
 from robotics.errors import RoboticsError
 from scenarios import experiments as ex
 from scenarios import sspfiles
 from scenarios.plots import plot_run
-from scenarios.summary import changed_column, twins, write_summary
+from scenarios.summary import twins, write_summary
 
 
 def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = None,
@@ -101,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-animation", action="store_true",
                     help="demo: skip the 3D animation")
     add_override_arguments(ap)
-    args = ap.parse_args(argv)
+    args = ap.parse_args(join_negative_numbers(sys.argv[1:] if argv is None else list(argv),
+                                               ("--stop-time", "--step-size")))
     if args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.jobs > 1 and args.algorithm != "jacobi":
@@ -128,21 +134,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_changes(step_size: float | None, stop_time: float | None, algorithm: str,
                 overrides: dict) -> str:
-    """What a run changes from its SSD, for the plot's title: ``step 0.002 s, gains.ssv,
-    controller.D[1]=350, trajectory t.csv`` ("" for none). The initial joints that
+    """What a run changes from its SSD, for the plot's title and the summary: ``step
+    0.002 s, my/gains.ssv, controller.D[1]=350, trajectory t.csv`` ("" for none), the
+    numbers as given (``repr``), the files as named. The initial joints that
     ``--trajectory`` sets go with the table."""
-    parts = [] if step_size is None else [f"step {step_size:g} s"]
+    parts = [] if step_size is None else [f"step {step_size!r} s"]
     if stop_time is not None:
-        parts.append(f"stop {stop_time:g} s")
+        parts.append(f"stop {stop_time!r} s")
     if algorithm != "jacobi":
         parts.append(algorithm)
-    parts += [Path(p).name for p in overrides.get("parameter_sets", ())]
+    parts += [str(p) for p in overrides.get("parameter_sets", ())]
     values = dict(overrides.get("parameters") or {})
     table = values.pop("trajectory.table_file", None)
     if table:
         start = trajectory_parameters(Path(table)) if Path(table).is_file() else {}
         values = {k: v for k, v in values.items() if k not in start or start[k] != v}
-    parts += [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in values.items()]
+    parts += [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in values.items()]
     if table:
         parts.append(f"trajectory {Path(table).name}")
     return ", ".join(parts)
@@ -194,6 +201,9 @@ def _command(args, overrides: dict) -> int:
     if not args.ssp.is_file():
         print(f"error: {args.ssp} does not exist (relative to the working directory): run "
               f"`make build` first, or give --ssp", file=sys.stderr)
+        return 2
+    if args.out.exists() and not args.out.is_dir():
+        print(f"error: --out {args.out} is a file, not a folder", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     if args.command == "demo":
@@ -250,49 +260,18 @@ def _command(args, overrides: dict) -> int:
 
 
 def _summarize(args, done: dict[str, object], changed: str) -> None:
-    """Write the figures of the runs ``done`` to ``summary.csv`` in ``--out``.
-
-    For ``run``, their rows replace theirs and the others are kept. A figure that needs
-    a twin (the same run without the pulse, or with F_ref = 0) takes it from this
-    command, else from its CSV in ``--out`` when its row says it was run with the same
-    changes (the ``changed`` column), else stays blank. A kept row measured against a
-    twin this command ran again is measured again from its CSV when it was run with the
-    same changes, and removed otherwise (its figures would mix two settings)."""
-    from orchestrator.record import read_csv
-
-    path = args.out / "summary.csv"
-    marks = dict.fromkeys(done, changed)
-    if args.command == "all":
-        print(f"summary: {write_summary(done, path, changed=marks)}")
-        return
-    before = changed_column(path)
-
-    def usable(name: str) -> bool:
-        return before.get(name) == changed and (args.out / f"{name}.csv").is_file()
-
-    pool = dict(done)
-    dependents = [e.name for e in ex.all_experiments() if e.name not in done
-                  and e.name in before and any(t is not None and t.name in done
-                                               for t in twins(e))]
-    again = [name for name in dependents if usable(name)]
-    gone = [name for name in dependents if name not in again]
-    for name in again:
-        pool[name] = read_csv(args.out / f"{name}.csv")
-    for name in [*done, *again]:
-        for twin in twins(ex.experiment(name)):
-            if twin is None or twin.name in pool:
-                continue
-            if usable(twin.name):
-                pool[twin.name] = read_csv(args.out / f"{twin.name}.csv")
-            elif name in done:
-                print(f"note: the summary's figures of {name} that compare it with "
-                      f"{twin.name} are blank: run both in one command", file=sys.stderr)
-    if gone:
-        print(f"note: the summary's rows of {', '.join(gone)} are removed: they were "
-              "measured against a run this command made with other changes",
-              file=sys.stderr)
-    written = write_summary(pool, path, [*done, *again], marks, merge=True, drop=gone)
-    print(f"summary: {written} (the rows of {', '.join([*done, *again])})")
+    """Write the figures of the runs ``done`` to ``--out``: ``summary.csv`` for ``all``,
+    ``summary_run.csv`` for ``run`` (so that a few runs with other settings leave the
+    14 of ``all`` alone). A figure that needs a twin (the same run without the pulse, or
+    with F_ref = 0) is measured against the twin of this command only, else blank, with
+    a note."""
+    name = "summary.csv" if args.command == "all" else "summary_run.csv"
+    for exp in done:
+        for twin in twins(ex.experiment(exp)):
+            if twin is not None and twin.name not in done:
+                print(f"note: the figures of {exp} that compare it with {twin.name} are "
+                      f"blank in {name}: run both in one command", file=sys.stderr)
+    print(f"summary: {write_summary(done, args.out / name, dict.fromkeys(done, changed))}")
 
 if __name__ == "__main__":
     from orchestrator.process import exit_process

@@ -115,43 +115,41 @@ def test_the_plot_title_says_what_the_run_changed(tmp_path):
     values = {**trajectory_parameters(table), "irb6.q0[1]": 0.25,
               "controller.D[1]": "350", "contact.K[1]": 8000.0}
     assert run_changes(0.002, 10.0, "gauss-seidel",
-                       {"parameter_sets": [tmp_path / "my_gains.ssv"], "parameters": values}) \
-        == ("step 0.002 s, stop 10 s, gauss-seidel, my_gains.ssv, irb6.q0[1]=0.25, "
-            "controller.D[1]=350, contact.K[1]=8000, trajectory t.csv")
+                       {"parameter_sets": ["my/gains.ssv"], "parameters": values}) \
+        == ("step 0.002 s, stop 10.0 s, gauss-seidel, my/gains.ssv, irb6.q0[1]=0.25, "
+            "controller.D[1]=350, contact.K[1]=8000.0, trajectory t.csv")
+    assert run_changes(0.0010000004, None, "jacobi", {}) == "step 0.0010000004 s"
 
 
-def test_run_replaces_its_rows_of_the_summary_and_keeps_the_others(ssp_package, tmp_path,
-                                                                   capsys):
+def test_run_writes_its_own_summary_and_leaves_that_of_all_alone(ssp_package, tmp_path,
+                                                                 capsys):
+    """`run` writes summary_run.csv (summary.csv is `all`'s); a figure measured against a
+    twin needs the twin in the same command, else it is blank, with a note."""
     import csv
 
-    def rows():
-        with open(tmp_path / "summary.csv", newline="") as f:
+    def rows(name="summary_run.csv"):
+        with open(tmp_path / name, newline="") as f:
             return {r["experiment"]: r for r in csv.DictReader(f)}
 
+    (tmp_path / "summary.csv").write_text("experiment,figure\nall's,5.5\n")
     common = ["--ssp", str(ssp_package), "--out", str(tmp_path), "--stop-time", "2.7"]
-    assert main(["run", "impedance_fref0", *common]) == 0
-    assert list(rows()) == ["impedance_fref0"]
-    assert rows()["impedance_fref0"]["changed"] == "stop 2.7 s"
-    assert main(["run", "position_fref0", "position_fref0_pulse", *common]) == 0
-    first = rows()
-    assert list(first) == ["position_fref0", "impedance_fref0", "position_fref0_pulse"]
+    assert main(["run", "position_fref0_pulse", "position_fref0", *common]) == 0
+    both = rows()
+    assert list(both) == ["position_fref0_pulse", "position_fref0"]
+    assert both["position_fref0"]["changed"] == "stop 2.7 s"
     peak = "pulse_peak (m)"
-    assert first["position_fref0_pulse"][peak] != ""  # measured against its twin
-    # Alone, the pulse run takes its twin from the CSV the same changes wrote.
-    assert main(["run", "position_fref0_pulse", *common]) == 0
-    assert rows()["position_fref0_pulse"][peak] == first["position_fref0_pulse"][peak]
-    # The twin again with other changes: the pulse run's row, measured against the old
-    # twin, goes; the other rows stay.
+    assert both["position_fref0_pulse"][peak] != ""  # measured against its twin
     capsys.readouterr()
-    assert main(["run", "position_fref0", *common, "--set", "contact.K[1]=8000"]) == 0
-    assert "rows of position_fref0_pulse are removed" in capsys.readouterr().err
-    again = rows()
-    assert list(again) == ["position_fref0", "impedance_fref0"]
-    assert again["impedance_fref0"] == first["impedance_fref0"]
-    assert again["position_fref0"]["changed"] == "stop 2.7 s, contact.K[1]=8000"
-    key = "rms_F[1] (N)"
-    assert float(again["position_fref0"][key]) > 1.5 * float(first["position_fref0"][key])
-    # Now the pulse run alone has no twin of its changes: its pulse figures are blank.
-    assert main(["run", "position_fref0_pulse", *common]) == 0
+    assert main(["run", "position_fref0_pulse", *common, "--set", "contact.K[1]=8000"]) == 0
     assert "compare it with position_fref0 are blank" in capsys.readouterr().err
-    assert rows()["position_fref0_pulse"][peak] == ""
+    alone = rows()
+    assert list(alone) == ["position_fref0_pulse"] and alone["position_fref0_pulse"][peak] == ""
+    assert alone["position_fref0_pulse"]["changed"] == "stop 2.7 s, contact.K[1]=8000"
+    assert (tmp_path / "summary.csv").read_text() == "experiment,figure\nall's,5.5\n"
+
+
+def test_an_out_that_is_a_file_is_named(ssp_package, tmp_path, capsys):
+    out = tmp_path / "afile"
+    out.write_text("x")
+    assert main(["run", "position_fref0", "--ssp", str(ssp_package), "--out", str(out)]) == 2
+    assert f"--out {out} is a file, not a folder" in capsys.readouterr().err
