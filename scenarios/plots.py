@@ -73,7 +73,8 @@ def plot_run(result: np.ndarray, title: str, path: Path,
     if ref_twin is not None:
         subtitle += ";\nresponse to F_ref: this run minus the same run with F_ref = 0"
     # Wrapped to the figure's width, never inside "Fig. 5.12" (a no-break space).
-    text = f"{title}\n{subtitle}".replace("Fig. ", "Fig.\u00a0")
+    # "$" escaped: a name holding two would start matplotlib's math text (and may fail).
+    text = f"{title}\n{subtitle}".replace("Fig. ", "Fig.\u00a0").replace("$", r"\$")
     lines = [textwrap.fill(line, TITLE_WIDTH) for line in text.split("\n")]
     fig.suptitle("\n".join(lines), fontsize=10)
     fig.tight_layout()

@@ -65,3 +65,11 @@ def test_a_long_title_wraps_inside_the_figure(monkeypatch, tmp_path):
     assert max(map(len, lines)) <= plots.TITLE_WIDTH
     assert " ".join(lines).replace("  ", " ").startswith(title.split("\n")[0][:60])
     assert "Fig.\u00a05.16)" in lines[1]  # not broken between "Fig." and its number
+
+
+def test_dollar_signs_in_a_title_are_text(monkeypatch, tmp_path):
+    """A parameter-set name with two "$" would start matplotlib's math text (and a bad
+    formula raised while the plot was drawn): they stay characters."""
+    run = _result(np.zeros((len(T), 6)), np.zeros((len(T), 6)))
+    fig = _figure(monkeypatch, tmp_path, run, "x\nchanged: weird/g$\\frac$.ssv")
+    assert "g\\$\\frac\\$.ssv" in fig._suptitle.get_text()
