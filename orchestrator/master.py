@@ -163,7 +163,7 @@ class Observer(Protocol):
 
 
 #: An index range of ``info``'s notation, ``[1..3]``.
-_RANGE = re.compile(r"\[(\d+)\.\.(\d+)\]")
+_RANGE = re.compile(r"\[(\d{1,18})\.\.(\d{1,18})\]")
 
 
 class _Glob:

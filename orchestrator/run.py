@@ -73,7 +73,7 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
     ------
     ExperimentError
         Missing stop time or step size, a time that is no finite number,
-        ``step_size <= 0`` or below the resolution of the times (two ulps), ``stop <
+        ``step_size <= 0`` or not above the resolution of the times (an ulp), ``stop <
         start``, or more than :data:`MAX_STEPS` steps.
     """
     where = config.source or config.name
@@ -107,12 +107,14 @@ def resolve_experiment(config: SystemConfig, start_time: float | None = None,
                               f"steps, more than {MAX_STEPS:.0e} (a step size in the wrong "
                               "unit?)")
     # Points t0 + k h a step apart must be distinct doubles (else a step is empty or goes
-    # back); two ulps of the largest time keep them increasing.
+    # back): each is rounded by half an ulp at most, so a step over an ulp keeps them
+    # increasing.
     largest = max(abs(t0), abs(stop))
-    if not h > 2.0 * math.ulp(largest):
-        raise ExperimentError(f"{where}: step size {h:g} s is below the time resolution of "
-                              f"doubles at {largest:g} s ({2.0 * math.ulp(largest):.3g} s): "
-                              "the communication points would not increase")
+    if not h > math.ulp(largest):
+        raise ExperimentError(f"{where}: step size {h:g} s is not above the time resolution "
+                              f"of doubles at {largest:g} s, where they are "
+                              f"{math.ulp(largest):.3g} s apart: the communication points "
+                              "would not increase")
     return float(t0), float(stop), float(h), step_count(t0, stop, h)
 
 

@@ -382,7 +382,8 @@ def test_record_patterns_take_the_index_ranges_info_lists():
         ("c", "X[2]")]
     assert select_variables(models, ["c.X_mod[1..1000000000]"]) == [
         ("c", f"X_mod[{k}]") for k in range(1, 13)]  # a wide range costs nothing
-    for empty in ("c.X_mod[13..20]", "c.X_mod[3..1]", "c.y[1..2]"):
+    huge = "c.X_mod[1.." + "9" * 5000 + "]"  # not a range: literal, and no int() of it
+    for empty in ("c.X_mod[13..20]", "c.X_mod[3..1]", "c.y[1..2]", huge):
         with pytest.raises(SystemStructureError, match="matches no variable"):
             select_variables(models, [empty])
 
@@ -405,11 +406,15 @@ def test_experiment_rule_and_errors():
     with pytest.raises(Exception, match=r"step size must be a positive number of s, got -1"):
         resolve_experiment(config, stop_time=1.0, step_size=-1.0)
     # 1e-8 s at 1e9 s, where doubles are 1.2e-7 s apart: the points would not increase.
-    with pytest.raises(Exception, match=r"step size 1e-08 s is below the time resolution of "
-                                        r"doubles at 1e\+09 s \(2\.38e-07 s\)"):
+    with pytest.raises(Exception, match=r"step size 1e-08 s is not above the time "
+                                        r"resolution of doubles at 1e\+09 s, where they are "
+                                        r"1\.19e-07 s apart"):
         resolve_experiment(config, start_time=1e9, stop_time=1e9 + 1e-6, step_size=1e-8)
     assert resolve_experiment(config, start_time=1e9, stop_time=1e9 + 1e-5,
                               step_size=1e-6)[3] == 10
+    # At 1e15 s doubles are 0.125 s apart: 0.25 s steps are distinct points.
+    assert resolve_experiment(config, start_time=1e15, stop_time=1e15 + 1.0,
+                              step_size=0.25)[3] == 4
 
 
 def test_type_mismatch_and_unknown_variable_are_structure_errors():
