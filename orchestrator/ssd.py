@@ -583,12 +583,12 @@ OSP_ANNOTATION = "com.opensimulationplatform"
 def _step_size(elem: etree._Element | None, display: str, problems: list[str],
                ignored: list[str]) -> float | None:
     """The step size in ``elem``'s Annotations: the ``baseStepSize`` of an OSP
-    ``FixedStepAlgorithm``, else the ``stepSize`` of the first ``FixedStepMaster`` element
-    (OMSimulator's and ours) of any annotation, in document order.
+    ``FixedStepAlgorithm`` (type ``com.opensimulationplatform``), else the ``stepSize`` of
+    the first ``FixedStepMaster`` element (OMSimulator's and ours) of any annotation.
 
     Another element's ``stepSize`` means what its annotation type says (a plot's grid, a
     solver's step: SSP 1.0, ``ssc:Annotation/@type``): it is not read, and a warning into
-    ``ignored`` names it."""
+    ``ignored`` names it; so does one for step sizes given more than once, differently."""
     if elem is None:
         return None
     annotations = elem.find("ssc:Annotations", NS)
@@ -596,26 +596,33 @@ def _step_size(elem: etree._Element | None, display: str, problems: list[str],
         annotations = elem.find("ssd:Annotations", NS)
     if annotations is None:
         return None
-    found = None
+    found: list[tuple[int, float | None, etree._Element]] = []  # (rank, value, node)
     for annotation in annotations.iterchildren("{*}Annotation"):
         osp = annotation.get("type") == OSP_ANNOTATION
         for node in annotation.iter():
             if not isinstance(node.tag, str):
                 continue
             local = etree.QName(node).localname
-            if found is None and osp and local == "FixedStepAlgorithm" \
-                    and node.get("baseStepSize") is not None:
-                found = _finite(node, "baseStepSize", display, problems)
+            if osp and local == "FixedStepAlgorithm" and node.get("baseStepSize") is not None:
+                found.append((0, _finite(node, "baseStepSize", display, problems), node))
             elif node.get("stepSize") is None:
                 continue
-            elif found is None and local == "FixedStepMaster":
-                found = _finite(node, "stepSize", display, problems)
-            elif local != "FixedStepMaster":
+            elif local == "FixedStepMaster":
+                found.append((1, _finite(node, "stepSize", display, problems), node))
+            else:
                 ignored.append(f"{_loc(display, node)}: its stepSize, in an annotation of "
                                f"type {annotation.get('type')!r}, is not read as the step "
                                "size (only a FixedStepMaster's stepSize and OSP's "
                                "FixedStepAlgorithm baseStepSize are)")
-    return found
+    if not found:
+        return None
+    rank, value, node = min(found, key=lambda f: f[0])  # the first of the best rank
+    others = [f for f in found if f[2] is not node and f[1] != value]
+    if others:
+        listed = ", ".join(f"{v!r} s at line {n.sourceline}" for _, v, n in others)
+        ignored.append(f"{_loc(display, node)}: the step size {value!r} s is taken; the "
+                       f"other step sizes given here are not ({listed})")
+    return value
 
 
 #: The orchestrator's own annotation (``ssc:Annotation type=...``) of a top-level System:

@@ -253,6 +253,26 @@ def test_the_systems_step_annotation_is_not_read_when_the_experiment_has_one(tmp
     assert doc.experiment.step_size == 0.1 and doc.problems == []
 
 
+def test_osps_step_size_ranks_first_and_other_step_sizes_are_warned_of(tmp_path):
+    """libcosim's baseStepSize wins over a FixedStepMaster written before it (as
+    libcosim itself reads the file); the step sizes not taken are named."""
+    annotations = (
+        '<ssd:Annotations>\n<ssc:Annotation type="org.example.master">'
+        '<FixedStepMaster stepSize="0.002"/></ssc:Annotation>\n'
+        '<ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm '
+        'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">'
+        '<osp:FixedStepAlgorithm baseStepSize="0.0005"/></osp:Algorithm></ssc:Annotation>\n'
+        '<ssc:Annotation type="org.example.master"><FixedStepMaster stepSize="0.0005"/>'
+        '</ssc:Annotation>\n</ssd:Annotations>\n')
+    text = w.ssd(w.system("root", [], annotations=annotations))
+    doc = read_ssd(write(tmp_path, text), "x.ssd")
+    assert doc.experiment.step_size == 0.0005
+    line = w.line_of(text, "<osp:FixedStepAlgorithm")
+    assert doc.warnings == [
+        f"x.ssd:{line} <FixedStepAlgorithm>: the step size 0.0005 s is taken; the other "
+        f"step sizes given here are not (0.002 s at line {w.line_of(text, '0.002')})"]
+
+
 def test_step_size_of_an_osp_fixed_step_algorithm(tmp_path):
     # As libcosim writes and reads it (its ssp_parser: DefaultExperiment annotation of
     # type com.opensimulationplatform, osp:Algorithm/osp:FixedStepAlgorithm).
