@@ -393,6 +393,30 @@ def show_warning(who: str):
     return show
 
 
+#: Options whose value may be a negative number.
+TIME_OPTIONS = ("--start-time", "--stop-time", "--step-size")
+
+
+def join_negative_numbers(argv: list[str], options: Sequence[str]) -> list[str]:
+    """``--start-time -1e3`` as ``--start-time=-1e3``: argparse takes a value that starts
+    with "-" and is no plain decimal (``-1e3``, ``-inf``) for an option, and refused it."""
+    joined: list[str] = []
+    k = 0
+    while k < len(argv):
+        if argv[k] in options and k + 1 < len(argv) and argv[k + 1].startswith("-"):
+            try:
+                float(argv[k + 1])
+            except ValueError:
+                pass
+            else:
+                joined.append(f"{argv[k]}={argv[k + 1]}")
+                k += 2
+                continue
+        joined.append(argv[k])
+        k += 1
+    return joined
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``orchestrator`` console script.
 
@@ -406,7 +430,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit code.
     """
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(
+        join_negative_numbers(sys.argv[1:] if argv is None else list(argv), TIME_OPTIONS))
     handlers = {"run": _run, "validate": _validate, "info": _info}
     _SIGNALLED.clear()
     try:

@@ -407,3 +407,15 @@ def test_an_fmus_chatter_neither_pushes_out_its_first_warnings_nor_counts_as_the
                        "the last 2 are")
     assert kept[3:] == ["[fmi2Warning] c: warning 4", "[fmi2OK] c: chatter after 4"]
     assert _warning_count(_fmu_warnings(kept)) == 5
+
+
+def test_a_negative_time_in_exponent_form_is_a_value_not_an_option():
+    from orchestrator.cli import TIME_OPTIONS, join_negative_numbers
+
+    assert join_negative_numbers(["run", "x.ssp", "--start-time", "-1e3", "--stop-time", "-inf",
+                                  "--record", "-x", "--step-size", "-h"], TIME_OPTIONS) == [
+        "run", "x.ssp", "--start-time=-1e3", "--stop-time=-inf", "--record", "-x",
+        "--step-size", "-h"]
+    args = build_parser().parse_args(join_negative_numbers(
+        ["run", "x.ssp", "--start-time", "-1e3"], TIME_OPTIONS))
+    assert args.start_time == -1000.0
