@@ -8,10 +8,11 @@ twins) go straight to the FMU's own library functions through ctypes prototypes 
 take raw addresses, bound once with :func:`functools.partial` to preallocated value
 reference and value arrays. No fmpy wrapper, no per-call conversion or logging.
 
-By default these hot calls keep the GIL (``ctypes.PYFUNCTYPE``): a pythonfmu FMU
-takes it back at once anyway, and skipping the release/acquire pair saves about
-0.5 us per call. An FMU whose library calls the logger from another thread while
-``fmi2DoStep`` waits for it would deadlock that way: pass ``release_gil=True``.
+The hot calls of a pythonfmu FMU keep the GIL (``ctypes.PYFUNCTYPE``): it takes the GIL
+back at once anyway, and skipping the release/acquire pair saves about 0.5 us per call.
+Those of any other FMU release it (``ctypes.CFUNCTYPE``): its library may call the
+logger from a thread of its own while ``fmi2DoStep`` waits for it, which would deadlock
+with the GIL kept (``release_gil=True`` releases it for every FMU).
 
 Each instance gets its own callback structure whose ``componentEnvironment`` is a
 key into a registry of log lists, so every FMU's log messages are kept per instance
@@ -415,7 +416,8 @@ class FmuSlave:
             forwards no message at all without it, not even its errors. The last
             first and the last of its messages are kept (:class:`MessageLog`).
         release_gil : bool
-            Release the GIL around the hot FMI calls (see the module docstring).
+            Release the GIL around the hot FMI calls of a pythonfmu FMU too (those of
+            another FMU always release it: the module docstring).
 
         Returns
         -------
@@ -457,7 +459,8 @@ class FmuSlave:
             raise SimulationError(f"component {name!r}: fmi2Instantiate failed for "
                                   f"{model.source}", component=name, log=messages) from exc
         slave = cls(name=name, model=model, fmu=fmu, messages=messages,
-                    release_gil=release_gil, _log_key=key)
+                    release_gil=release_gil or not is_python_fmu(Path(unzip_dir)),
+                    _log_key=key)
         slave._keep.append(callbacks)
         _LIVE.add(id(slave))
         return slave
@@ -583,6 +586,11 @@ def _source_digest(path: str | Path) -> str | None:
     return _SOURCE_DIGESTS[key]
 
 
+def is_python_fmu(unzip_dir: Path) -> bool:
+    """A pythonfmu FMU: its ``resources/slavemodule.txt`` names the slave module."""
+    return (unzip_dir / "resources" / "slavemodule.txt").is_file()
+
+
 def _python_sources(unzip_dir: Path) -> list[tuple[str, Path]]:
     """The modules a pythonfmu FMU brings in ``resources/`` (its slave module and its
     packages, not pythonfmu's own), with their source files; [] for another FMU."""
@@ -590,7 +598,7 @@ def _python_sources(unzip_dir: Path) -> list[tuple[str, Path]]:
     if folder not in _PYTHON_SOURCES:
         resources = folder / "resources"
         found = []
-        if (resources / "slavemodule.txt").is_file():
+        if is_python_fmu(folder):
             for path in sorted(resources.rglob("*.py")):
                 parts = list(path.relative_to(resources).with_suffix("").parts)
                 if "__pycache__" in parts or parts[0] == "pythonfmu":

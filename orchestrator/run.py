@@ -307,7 +307,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
     logging_on : bool
         ``loggingOn`` of ``fmi2Instantiate`` (default on, see :mod:`orchestrator.build`).
     release_gil : bool
-        Release the GIL around the FMI calls (see :mod:`orchestrator.build`).
+        Release the GIL around the FMI calls of pythonfmu FMUs too (those of other FMUs
+        always release it: :mod:`orchestrator.build`).
     tolerance : float
         Relative tolerance of fixed-point iterations.
     parameter_sets, parameters

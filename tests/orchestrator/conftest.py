@@ -225,7 +225,8 @@ def build_c_fmu(dest: Path) -> Path:
     library = dest / "CCounter.so"
     extra = ["-undefined", "dynamic_lookup"] if sys.platform == "darwin" else []
     proc = subprocess.run([cc, "-shared", "-fPIC", "-O1", "-Wall", f"-I{headers}",
-                           str(TESTFMUS_C / "ccounter.c"), "-o", str(library), "-lm", *extra],
+                           str(TESTFMUS_C / "ccounter.c"), "-o", str(library), "-lm",
+                           "-pthread", *extra],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         pytest.fail(f"cannot compile the C test FMU:\n{proc.stdout}{proc.stderr}")

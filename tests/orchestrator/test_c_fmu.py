@@ -236,3 +236,26 @@ def test_a_run_that_fails_at_initialization_leaves_the_last_results_file(tmp_pat
         run(ssp, step_size=0.1, output=out, in_memory=False)
     assert out.read_text() == "time,c.y\n0.0,1.0\n"
     assert build.live_instance_count() == 0
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_an_fmu_logging_from_its_own_thread_runs(tmp_path, test_fmus, c_fmu, jobs):
+    """A C FMU whose step waits for a thread that calls the logger: with the GIL kept
+    around its fmi2DoStep the thread could never take it and the run hung. The hot
+    calls of an FMU that is not a pythonfmu FMU release the GIL. In a child process,
+    with a timeout, so that a hang fails the test instead of stopping the suite."""
+    import subprocess
+    import sys
+
+    ssp = package(tmp_path, test_fmus, c_fmu,
+                  c_params=(w.parameter("log_thread", "Boolean", True),))
+    out = tmp_path / "threads.csv"
+    proc = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(ssp),
+                           "--step-size", "0.1", "-o", str(out), "--jobs", str(jobs),
+                           "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert read_csv(out)["time"][-1] == pytest.approx(1.0)
+    record = calls(tmp_path)
+    assert sum(line.startswith("step ") for line in record) == 10
+    assert not [line for line in record if "ILLEGAL" in line]
+    assert record[-1] == "fmi2FreeInstance"

@@ -16,9 +16,12 @@
  * process, as a crash in native code would. It records every call it gets and flags any call the FMI 2.0 co-simulation
  * state machine does not allow in the state it is in; at fmi2FreeInstance it appends that
  * record (one call per line) to the file named by the String parameter trace, if any.
+ * With log_thread true each step logs from a thread of its own and waits for it, as
+ * FMUs with solver threads do (FMI 2.0 does not forbid it).
  */
 
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,7 +33,7 @@
 
 enum { R_K, R_FAIL_TIME, R_U, R_Y, R_X, R_U_MAX, R_CRASH_TIME, N_REAL };
 enum { I_N0, I_COUNT, N_INTEGER };
-enum { B_HOLD, B_IN, B_OUT, N_BOOLEAN };
+enum { B_HOLD, B_IN, B_OUT, B_LOG_THREAD, N_BOOLEAN };
 enum { S_TRACE, N_STRING };
 
 typedef enum { INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR } State;
@@ -303,6 +306,12 @@ fmi2Status fmi2SetString(fmi2Component c_, const fmi2ValueReference vr[], size_t
     return fmi2OK;
 }
 
+static void *log_in_thread(void *c_) {
+    Instance *c = c_;
+    logf_(c, fmi2OK, "logAll", "CCounter: logged from a thread of the step");
+    return NULL;
+}
+
 fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *c = c_;
     (void)noSetPrior;
@@ -323,6 +332,10 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
         logf_(c, fmi2Error, "logStatusError", msg);
         c->state = ERROR;
         return fmi2Error;
+    }
+    if (c->b[B_LOG_THREAD]) {
+        pthread_t thread;
+        if (pthread_create(&thread, NULL, log_in_thread, c) == 0) pthread_join(thread, NULL);
     }
     if (!c->b[B_HOLD]) c->r[R_X] += c->r[R_U] * h;
     c->i[I_COUNT] += 1;

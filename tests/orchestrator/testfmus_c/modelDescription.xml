@@ -69,6 +69,10 @@
       variability="fixed" description="fmi2DoStep logs an error and aborts the process from this time on (s)">
       <Real start="1e300" unit="s"/>
     </ScalarVariable>
+    <ScalarVariable name="log_thread" valueReference="3" causality="parameter"
+      variability="fixed" description="true: each step logs from a thread of its own">
+      <Boolean start="false"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
