@@ -95,8 +95,8 @@ from orchestrator.transfer import GatherSpec, gather_call, sequence
 ALGORITHMS = ("jacobi", "gauss-seidel")
 LOOP_MODES = ("error", "iterate")
 TYPES = ("Real", "Integer", "Boolean")
-#: fmi2Discard.
-FMI2_DISCARD = 2
+#: fmi2Discard and fmi2Pending.
+FMI2_DISCARD, FMI2_PENDING = 2, 5
 
 
 def _failed_state(function: str, status: int | None) -> str:
@@ -104,7 +104,7 @@ def _failed_state(function: str, status: int | None) -> str:
     ``stepFailed`` after an ``fmi2DoStep`` that returned fmi2Discard (FMI 2.0, 4.2.4:
     ``fmi2Terminate`` is still allowed there), else ``failed`` (only
     ``fmi2FreeInstance``)."""
-    if status is not None and status >= FMI2_FATAL:
+    if status == FMI2_FATAL:  # (fmi2Pending, 5, is no failure of the FMU's own)
         return "fatal"
     return "stepFailed" if function == "fmi2DoStep" and status == FMI2_DISCARD else "failed"
 
@@ -628,8 +628,10 @@ class Master:
         when = self._when(component, function, time)
         self._state[component] = _failed_state(function, status)
         slave = self.slaves[component]
+        pending = (" (the FMU runs its steps asynchronously, which this orchestrator does "
+                   "not support)") if status == FMI2_PENDING else ""
         raise SimulationError(f"component {component!r}: {function} returned "
-                              f"{status_name(status)} {when}",
+                              f"{status_name(status)}{pending} {when}",
                               component=component, time=time, log=list(slave.messages))
 
     def _raised(self, component: str, function: str, exc: BaseException, time: float) -> None:
@@ -1312,8 +1314,8 @@ class Master:
             said = [m for m in slave.messages if m.startswith(("[fmi2Error]", "[fmi2Fatal]"))]
             problems.append(f"component {name!r}: fmi2Terminate returned "
                             f"{status_name(status)}" + (f"; FMU log: {said[-1]}" if said else ""))
-            self._state[name] = "fatal" if status >= FMI2_FATAL else "failed"
-            if status >= FMI2_FATAL:
+            self._state[name] = "fatal" if status == FMI2_FATAL else "failed"
+            if status == FMI2_FATAL:
                 fatal.add(_home(slave))  # no further call of this FMU, terminate included
         else:
             self._state[name] = "terminated"

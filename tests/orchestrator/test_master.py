@@ -326,6 +326,21 @@ def test_a_step_that_returned_discard_is_terminated_then_freed(algorithm):
     assert [(s.terminated, s.freed) for s in slaves.values()] == [(1, 1)] * 3
 
 
+def test_a_pending_step_is_said_unsupported_and_the_instance_is_freed():
+    """fmi2Pending (5) is an asynchronous step, no failure of the FMU: it was taken for
+    fmi2Fatal (4) and the instance was abandoned, never freed."""
+    slaves, links = chain(1)
+    slaves["async"] = MockSlave("async", inputs={"u": 0.0}, outputs={"y": 0.0},
+                                fail_at=0.2, fail_status=5)
+    links.append(("i1.x", "async.u"))
+    with pytest.raises(SimulationError, match=r"component 'async': fmi2DoStep returned "
+                                              r"fmi2Pending \(the FMU runs its steps "
+                                              r"asynchronously, which this orchestrator does "
+                                              r"not support\) in the step from t = 0\.2 s"):
+        simulate_system(system(slaves, links), slaves, stop_time=1.0, step_size=0.1)
+    assert all(s.freed == 1 for s in slaves.values())
+
+
 def test_raising_slave_is_reported_and_everything_freed():
     slaves, links = chain(2)
     slaves["i2"].raise_at = 0.3
