@@ -30,15 +30,19 @@ from collections.abc import Iterable, Mapping, Sequence
 from orchestrator.config import Connection
 
 
-def _has_feedthrough(model, output: str) -> tuple[str, ...]:
-    """Inputs of ``model`` that ``output`` depends on directly."""
+def _has_feedthrough(model, output: str, inputs: Sequence[str] | None = None
+                     ) -> tuple[str, ...]:
+    """Inputs of ``model`` that ``output`` depends on directly (``inputs``: the model's
+    inputs in order, when the caller has them)."""
     variable = model.variables.get(output)
     if variable is None or variable.causality != "output":
         return ()
-    inputs = [v.name for v in model.variables.values() if v.causality == "input"]
+    if inputs is None:
+        inputs = [v.name for v in model.variables.values() if v.causality == "input"]
     if variable.dependencies is None:
         return tuple(inputs)
-    return tuple(d for d in variable.dependencies if d in inputs)
+    known = set(inputs)
+    return tuple(d for d in variable.dependencies if d in known)
 
 
 Node = tuple[str, str]
@@ -60,23 +64,22 @@ def variable_graph(models: Mapping[str, object], connections: Iterable[Connectio
     dict of (component, variable) to list of (component, variable)
         Adjacency lists, in a deterministic order.
     """
-    graph: dict[Node, list[Node]] = {}
+    graph: dict[Node, dict[Node, None]] = {}  # ordered sets: linear in the edges
 
     def add(a: Node, b: Node) -> None:
-        graph.setdefault(a, [])
-        graph.setdefault(b, [])
-        if b not in graph[a]:
-            graph[a].append(b)
+        graph.setdefault(a, {})[b] = None
+        graph.setdefault(b, {})
 
     for name, model in models.items():
+        inputs = [v.name for v in model.variables.values() if v.causality == "input"]
         for variable in model.variables.values():
             if variable.causality == "output":
-                for source in _has_feedthrough(model, variable.name):
+                for source in _has_feedthrough(model, variable.name, inputs):
                     add((name, source), (name, variable.name))
     for connection in connections:
         add((connection.start.component, connection.start.variable),
             (connection.end.component, connection.end.variable))
-    return graph
+    return {node: list(targets) for node, targets in graph.items()}
 
 
 def strongly_connected_components(graph: Mapping) -> list[list]:
@@ -234,6 +237,8 @@ def gauss_seidel_order(models: Mapping[str, object], connections: Sequence[Conne
 
     preds_all: dict[str, set[str]] = {g: set() for g in groups}
     preds_must: dict[str, set[str]] = {g: set() for g in groups}
+    inputs = {n: [v.name for v in m.variables.values() if v.causality == "input"]
+              for n, m in models.items()}
     for connection in connections:
         a, b = connection.start.component, connection.end.component
         if a not in position or b not in position:
@@ -242,7 +247,7 @@ def gauss_seidel_order(models: Mapping[str, object], connections: Sequence[Conne
         if ga == gb:
             continue
         preds_all[gb].add(ga)
-        if _has_feedthrough(models[a], connection.start.variable):
+        if _has_feedthrough(models[a], connection.start.variable, inputs[a]):
             preds_must[gb].add(ga)
 
     remaining = sorted(groups, key=position.__getitem__)
