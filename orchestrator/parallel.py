@@ -113,6 +113,9 @@ _SPINS_PER_CHECK = 4096
 #: running when a run is stopped (a second Ctrl-C) or ends in an error.
 _EXIT_TIMEOUT = 10.0
 _TEARDOWN_TIMEOUT = 5.0
+#: Seconds a worker's component gets for fmi2Terminate and for fmi2FreeInstance before
+#: its worker is killed and the call reported (an FMU may write its files there).
+TEARDOWN_CALL_TIMEOUT = 60.0
 _ALIGN = 64
 #: Seconds an idle worker (its run over, kept for the next run of this process, see
 #: :meth:`WorkerPool.take`) waits for that run before it exits.
@@ -303,6 +306,8 @@ class _Worker:
         self.outstanding = False
         self.last_command = 0
         self.broken = False
+        #: Seconds a request went unanswered before the worker was killed, if it was.
+        self._silent_for: float | None = None
         self.last_t = 0.0
         self.dead: str | None = None
         self.process = None
@@ -358,7 +363,8 @@ class _Worker:
             raise self._died() from None
         if not ready:
             self.broken = True
-            raise self._died(f": no answer within {timeout:g} s")
+            self._silent_for = timeout
+            raise self._died()
         self.broken = True  # until the message and its bookkeeping are complete
         try:
             message = self.conn.recv()
@@ -433,7 +439,9 @@ class _Worker:
             self.process.kill()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 self.process.wait(timeout=_EXIT_TIMEOUT)
-            self.dead = "was killed: its connection was cut in the middle of a request"
+            self.dead = ("was killed: its connection was cut in the middle of a request"
+                         if self._silent_for is None else
+                         f"was killed after no answer within {self._silent_for:g} s")
         if self.dead is None:
             self.dead = self.what_ended()
         names = ", ".join(repr(c) for c in self.components) or "none"
@@ -825,9 +833,10 @@ class ProxySlave:
                 pass
         return self._messages
 
-    def _method(self, method: str, *args):
+    def _method(self, method: str, *args, timeout: float | None = None):
         return self.worker.request("method", self.name, method, args,
-                                   during=f" during {_FMI_NAMES[method]} of {self.name!r}")
+                                   during=f" during {_FMI_NAMES[method]} of {self.name!r}",
+                                   timeout=timeout)
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> int:
         return self._method("setup_experiment", start_time, stop_time)
@@ -839,7 +848,7 @@ class ProxySlave:
         return self._method("exit_initialization_mode")
 
     def terminate(self) -> int:
-        return self._method("terminate")
+        return self._method("terminate", timeout=TEARDOWN_CALL_TIMEOUT)
 
     def set_values(self, kind: str, vrs: Sequence[int], values: Sequence) -> int:
         return self._method("set_values", kind, list(vrs), list(values))
@@ -873,7 +882,7 @@ class ProxySlave:
         try:
             if self.worker.dead is None:
                 self._messages = self.worker.request("messages", self.name)
-                self.worker.request(op, self.name)
+                self.worker.request(op, self.name, timeout=TEARDOWN_CALL_TIMEOUT)
         except SimulationError:
             pass  # the worker is gone, and its instances with it
         finally:

@@ -259,3 +259,25 @@ def test_an_fmu_logging_from_its_own_thread_runs(tmp_path, test_fmus, c_fmu, job
     assert sum(line.startswith("step ") for line in record) == 10
     assert not [line for line in record if "ILLEGAL" in line]
     assert record[-1] == "fmi2FreeInstance"
+
+
+def test_a_worker_fmu_whose_terminate_never_returns_is_cut_off_and_named(
+        tmp_path, test_fmus, c_fmu, monkeypatch):
+    """fmi2Terminate that never returns, in a worker: after TEARDOWN_CALL_TIMEOUT the
+    worker is killed, the run's rows are kept, the problem names the component and the
+    call, and the components of the other process are freed (the run waited forever)."""
+    monkeypatch.setattr(parallel, "TEARDOWN_CALL_TIMEOUT", 1.5)
+    parallel.close_idle_pools()
+    try:
+        ssp = package(tmp_path, test_fmus, c_fmu,
+                      c_params=(w.parameter("hang_terminate", "Boolean", True),))
+        log: list[str] = []
+        result = run(ssp, step_size=0.1, jobs=2, placement={"src": 0, "c": 1}, log=log)
+        assert result["time"][-1] == pytest.approx(1.0)
+        said = [line for line in log if line.startswith("[teardown]")]
+        assert said == ["[teardown] component 'c': fmi2Terminate raised SimulationError(\"worker "
+                        "process 1 (components 'c') was killed after no answer within 1.5 s "
+                        "during fmi2Terminate of 'c'\")"], log
+    finally:
+        parallel.close_idle_pools()
+    assert build.live_instance_count() == 0

@@ -17,7 +17,8 @@
  * state machine does not allow in the state it is in; at fmi2FreeInstance it appends that
  * record (one call per line) to the file named by the String parameter trace, if any.
  * With log_thread true each step logs from a thread of its own and waits for it, as
- * FMUs with solver threads do (FMI 2.0 does not forbid it).
+ * FMUs with solver threads do (FMI 2.0 does not forbid it). With hang_terminate true
+ * fmi2Terminate never returns.
  */
 
 #include <math.h>
@@ -26,6 +27,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -33,7 +35,7 @@
 
 enum { R_K, R_FAIL_TIME, R_U, R_Y, R_X, R_U_MAX, R_CRASH_TIME, N_REAL };
 enum { I_N0, I_COUNT, N_INTEGER };
-enum { B_HOLD, B_IN, B_OUT, B_LOG_THREAD, N_BOOLEAN };
+enum { B_HOLD, B_IN, B_OUT, B_LOG_THREAD, B_HANG_TERMINATE, N_BOOLEAN };
 enum { S_TRACE, N_STRING };
 
 typedef enum { INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR } State;
@@ -169,6 +171,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c_) {
 fmi2Status fmi2Terminate(fmi2Component c_) {
     Instance *c = c_;
     if (!allowed(c, "fmi2Terminate", S(STEP_COMPLETE))) return fmi2Error;
+    while (c->b[B_HANG_TERMINATE]) pause(); /* an FMU that never returns */
     c->state = TERMINATED;
     return fmi2OK;
 }

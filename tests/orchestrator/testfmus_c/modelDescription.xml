@@ -73,6 +73,10 @@
       variability="fixed" description="true: each step logs from a thread of its own">
       <Boolean start="false"/>
     </ScalarVariable>
+    <ScalarVariable name="hang_terminate" valueReference="4" causality="parameter"
+      variability="fixed" description="true: fmi2Terminate never returns">
+      <Boolean start="false"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
