@@ -444,8 +444,11 @@ class FmuSlave:
                             unzipDirectory=str(unzip_dir), instanceName=name)
         except Exception as exc:  # fmpy raises plain Exception
             del _LOG_LISTS[key]
+            # No binary for this platform: say so rather than name the extraction folder.
+            missing = missing_binary(unzip_dir, model)
+            why = str(exc) if missing is None else missing.replace(Path(unzip_dir).name, "it", 1)
             raise SimulationError(f"component {name!r}: cannot load the FMU library of "
-                                  f"{model.source}: {exc}", component=name) from exc
+                                  f"{Path(model.source).name}: {why}", component=name) from exc
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = _LOGGER
         callbacks.allocateMemory = _ALLOCATE
@@ -457,7 +460,8 @@ class FmuSlave:
         except Exception as exc:  # fmpy raises plain Exception when NULL is returned
             del _LOG_LISTS[key]
             raise SimulationError(f"component {name!r}: fmi2Instantiate failed for "
-                                  f"{model.source}", component=name, log=messages) from exc
+                                  f"{Path(model.source).name}", component=name,
+                                  log=messages) from exc
         slave = cls(name=name, model=model, fmu=fmu, messages=messages,
                     release_gil=release_gil or not is_python_fmu(Path(unzip_dir)),
                     _log_key=key)

@@ -237,6 +237,13 @@ def test_validate_checks_the_experiment_and_the_binaries_a_run_needs(tmp_path, t
     assert (f"orchestrator validate: warning: component 'g': Gain.fmu has no binary for this "
             f"platform (binaries/{fmpy.platform}/Gain{fmpy.sharedLibraryExtension}): it "
             "cannot run here") in err
+    # A run says the same, not fmpy's missing library in a temporary folder.
+    code = main(["run", str(tmp_path / "v.ssp"), "-o", str(tmp_path / "v.csv"),
+                 "--step-size", "0.1"])
+    err = capsys.readouterr().err
+    assert code == 1 and ("component 'g': cannot load the FMU library of Gain.fmu:"
+                          f" it has no binary for this platform (binaries/{fmpy.platform}/"
+                          f"Gain{fmpy.sharedLibraryExtension}): it cannot run here") in err, err
 
 
 def test_a_missing_binary_is_found_in_an_fmu_folder_too(tmp_path, test_fmus):
