@@ -71,6 +71,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -87,7 +88,7 @@ from orchestrator.build import (
     status_name,
 )
 from orchestrator.config import SystemConfig, VariableRef
-from orchestrator.errors import Interrupted, SimulationError, SystemStructureError
+from orchestrator.errors import Interrupted, SimulationError, SspWarning, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
 from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, STEP_B, WorkerError
 from orchestrator.transfer import GatherSpec, gather_call, sequence
@@ -397,6 +398,8 @@ class Master:
         self.timing: dict[str, float] | None = {} if timing else None
         self.steps_done = 0
         self._t_end = 0.0  # where the last step ended (simulate)
+        self._nan_said: set[int] = set()  # Real value slots warned of as NaN
+        self._chunk_steps = 1
         self.algorithm = algorithm
         self.loop = loop
         self.tolerance = tolerance
@@ -972,6 +975,7 @@ class Master:
         for call in observe:
             call(row)
         chunk = max(1, min(n_steps // 200, MAX_CHUNK))
+        self._chunk_steps = chunk
         if self._workers:
             self._simulate_parallel(start_time, step_size, n_steps, chunk, observe, progress,
                                     end)
@@ -984,9 +988,33 @@ class Master:
             else:
                 self._run_gauss_seidel(start_time, step_size, k0, k1, observe, end)
             self.steps_done = k1
+            self._watch_nan(self._t_end)
             if progress is not None:
                 progress(k1, n_steps)
         return n_steps
+
+    def _watch_nan(self, t: float) -> None:
+        """An SspWarning, once per output, for each Real output read that is NaN at the
+        end of a chunk of steps (``t``): FMI 2.0 allows NaN, but fed on through a
+        connection it spoils every result after it, with the run ending normally."""
+        buffers = [self.values["Real"]]
+        if self._values_b is not None:
+            buffers.append(self._values_b["Real"])
+        found = [np.flatnonzero(np.isnan(b)) for b in buffers if np.isnan(b.sum())]
+        new = sorted({int(slot) for slots in found for slot in slots} - self._nan_said)
+        if not new:
+            return
+        self._nan_said.update(new)
+        names = {slot: f"{c}.{v}" for (c, v), (kind, slot) in self._slots.items()
+                 if kind == "Real"}
+        feeds: dict[str, list[str]] = {}
+        for c in self.config.connections:
+            feeds.setdefault(str(c.start), []).append(str(c.end))
+        for slot in new:
+            name = names.get(slot, "?")
+            fed = f", fed on to {', '.join(feeds[name])}" if name in feeds else ""
+            warnings.warn(f"output {name} is NaN at t = {t:.12g} s (or before, within the "
+                          f"last {self._chunk_steps} steps){fed}", SspWarning, stacklevel=2)
 
     def _run_jacobi(self, t0: float, h: float, k0: int, k1: int, observe: list,
                     end: float) -> None:
@@ -1048,6 +1076,7 @@ class Master:
                 if failures:
                     break
                 self.steps_done = k1
+                self._watch_nan(self._t_end)  # the workers wait for the next chunk
                 if progress is not None:
                     progress(k1, n_steps)
         finally:

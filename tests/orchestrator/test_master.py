@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from mock_slave import MockSlave, system
 
-from orchestrator.errors import SimulationError, SystemStructureError
+from orchestrator.errors import SimulationError, SspWarning, SystemStructureError
 from orchestrator.master import Master, select_variables
 from orchestrator.record import read_csv
 from orchestrator.run import resolve_experiment, simulate_system
@@ -324,6 +324,23 @@ def test_a_step_that_returned_discard_is_terminated_then_freed(algorithm):
         simulate_system(system(slaves, links), slaves, stop_time=1.0, step_size=0.1,
                         algorithm=algorithm)
     assert [(s.terminated, s.freed) for s in slaves.values()] == [(1, 1)] * 3
+
+
+def test_an_output_that_turns_nan_is_warned_of_once_with_what_it_feeds():
+    """FMI 2.0 allows NaN, so the run goes on, but a NaN fed on through a connection
+    spoils what follows: one warning per output, naming the inputs it feeds."""
+    def step(v, t, h):
+        v["y"] = math.nan if t + h >= 0.3 else t + h
+    slaves = {"src": MockSlave("src", outputs={"y": 0.0}, step=step),
+              "g": gain("g", 2.0)}
+    config = system(slaves, [("src.y", "g.u")])
+    with pytest.warns(SspWarning) as caught:
+        result = simulate_system(config, slaves, stop_time=1.0, step_size=0.1)
+    said = [str(c.message) for c in caught]
+    assert said == ["output src.y is NaN at t = 0.3 s (or before, within the last 1 steps), "
+                    "fed on to g.u", "output g.y is NaN at t = 0.4 s (or before, within the "
+                    "last 1 steps)"], said
+    assert np.isnan(result["g.y"][-1])
 
 
 def test_a_pending_step_is_said_unsupported_and_the_instance_is_freed():
