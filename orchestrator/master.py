@@ -1025,14 +1025,7 @@ class Master:
         f = None
         try:
             for k in range(k0, k1):
-                t_next = t0 + (k + 1) * h
-                if t_next > end:  # a last step cut short
-                    t_next = end
-                dt = t_next - t
-                t_next = t + dt  # where the FMU ends the step (module docstring)
-                if t_next > end:  # a rounded last step: not past the stop time
-                    dt = math.nextafter(dt, 0.0)
-                    t_next = t + dt
+                dt, t_next = _step(t, t0 + (k + 1) * h, end)
                 for f in gathers:
                     f()
                 for f in setters:
@@ -1048,7 +1041,7 @@ class Master:
                     if status > 1:
                         self._fail_call(f, status, t_next)
                 row = fill(t_next)
-                self._t_end = t = t_next
+                t = t_next
                 for f in observe:
                     f(row)
         except SimulationError:
@@ -1057,6 +1050,8 @@ class Master:
             if id(f) not in names:
                 raise
             self._raised(*names[id(f)], exc, t)
+        finally:
+            self._t_end = t
 
     def _simulate_parallel(self, t0: float, h: float, n_steps: int, chunk: int,
                            observe: list, progress, end: float) -> None:
@@ -1171,14 +1166,10 @@ class Master:
         steps = self._parallel_steps
         pending = None  # the row of the last step done, not recorded yet
         try:
+            done = self._t_end  # where the last step ended: t0 + k0*h, to an ulp
             for k in range(k0, k1):
-                t = self._t_end  # where the last step ended: t0 + k*h, to an ulp
-                t_next = min(t0 + (k + 1) * h, end)
-                dt = t_next - t
-                t_next = t + dt  # where the FMU ends the step (module docstring)
-                if t_next > end:  # a rounded last step: not past the stop time
-                    dt = math.nextafter(dt, 0.0)
-                    t_next = t + dt
+                t = done
+                dt, t_next = _step(t, t0 + (k + 1) * h, end)
                 gathers, setters, steppers, getters, fill = steps[k & 1]
                 command = STEP_B if k & 1 else STEP
                 for worker, _, _ in workers:
@@ -1228,11 +1219,12 @@ class Master:
                 if failures:
                     return failures
                 pending = k + 1
-                self._t_end = t_next
+                done = t_next
                 self._steps_run += 1
         finally:
             if pending is not None:  # the buffer step pending - 1 wrote, read by no step
-                row = steps[pending & 1].fill(self._t_end)
+                self._t_end = done
+                row = steps[pending & 1].fill(done)
                 for f in observe:
                     f(row)
         return []
@@ -1245,14 +1237,7 @@ class Master:
         stage = None
         try:
             for k in range(k0, k1):
-                t_next = t0 + (k + 1) * h
-                if t_next > end:  # a last step cut short
-                    t_next = end
-                dt = t_next - t
-                t_next = t + dt  # where the FMU ends the step (module docstring)
-                if t_next > end:  # a rounded last step: not past the stop time
-                    dt = math.nextafter(dt, 0.0)
-                    t_next = t + dt
+                dt, t_next = _step(t, t0 + (k + 1) * h, end)
                 for stage in stages:
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:
@@ -1270,7 +1255,7 @@ class Master:
                             self._fail_call(getter, status, t_next)
                 stage = None
                 row = fill(t_next)
-                self._t_end = t = t_next
+                t = t_next
                 for f in observe:
                     f(row)
         except SimulationError:
@@ -1279,6 +1264,8 @@ class Master:
             if stage is None:
                 raise
             self._raised(stage[4], "a call", exc, t)
+        finally:
+            self._t_end = t
 
     # -- teardown -----------------------------------------------------------------------
 
@@ -1372,6 +1359,20 @@ def _fill_real(row: np.ndarray, tail: np.ndarray, values: np.ndarray, indices: n
     row[0] = time
     np.take(values, indices, out=tail, mode="clip")
     return row
+
+
+def _step(t: float, t_next: float, end: float) -> tuple[float, float]:
+    """One step from ``t`` toward ``t_next`` (cut short to ``end``): ``(h, where it
+    ends)``, the end as the FMU computes it, ``t + h`` (module docstring), and an ulp
+    shorter where that rounding would pass ``end``."""
+    if t_next > end:  # a last step cut short
+        t_next = end
+    dt = t_next - t
+    t_next = t + dt
+    if t_next > end:  # a rounded last step: not past the stop time
+        dt = math.nextafter(dt, 0.0)
+        t_next = t + dt
+    return dt, t_next
 
 
 def _change(before: list[np.ndarray], after: list[np.ndarray]) -> float:
