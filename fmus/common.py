@@ -20,8 +20,9 @@ vector), with a unit and a description. The base class then provides:
   ``robotics`` kernels take and return (assign in place, ``x[:] = values``, or a new
   list); a scalar is a float. Their memos key on :func:`exact_key`;
 * input checking: a ``doStep`` with a NaN or infinite input is refused with
-  ``fmi2Discard`` and an error message naming the input (one plain-float sum over all
-  inputs per step; the culprit is searched only when it is not finite); so is a step whose
+  ``fmi2Discard`` and an error message naming the input (the values of each fmi2SetReal
+  are summed; the inputs are searched for the culprit only after a sum that is not
+  finite, a state restore or a per-scalar write); so is a step whose
   :meth:`CoopSlave.advance` raises :class:`robotics.errors.RoboticsError`;
 * the FMI 2.0 call order pythonfmu leaves to the slave (4.2.4): ``fmi2DoStep`` before
   ``fmi2ExitInitializationMode`` or after ``fmi2Terminate`` is refused (``fmi2Discard``
@@ -282,6 +283,9 @@ class CoopSlave(Fmi2Slave):
         self.terminated = False
         self._in_initialization = False
         self._dirty = True
+        # An input may be NaN or infinite: set by every write of an input except a write
+        # of finite values through set_real's compiled path; cleared by check_inputs.
+        self._inputs_unchecked = True
         self._input_names: list[str] = []
         self._parameter_names: list[str] = []  # the Real ones
         self._output_deps: dict[str, tuple[str, ...]] = {}
@@ -361,11 +365,13 @@ class CoopSlave(Fmi2Slave):
                 def set_(value):
                     setattr(self, name, float(value))
                     self._dirty = True
+                    self._inputs_unchecked = True
                     self.parameters_version += 1
             else:
                 def set_(value):
                     getattr(self, name)[k] = float(value)
                     self._dirty = True
+                    self._inputs_unchecked = True
                     self.parameters_version += 1
             return set_
         return setter_of
@@ -611,6 +617,8 @@ class CoopSlave(Fmi2Slave):
             return
         plan(self, values)
         self._dirty = True
+        if not math.isfinite(sum(values)):  # finite values leave the inputs finite
+            self._inputs_unchecked = True
 
     def _drop_fixed(self, vrs: Sequence[int], values: Sequence,
                     kind: type) -> tuple[list, list] | None:
@@ -749,6 +757,18 @@ class CoopSlave(Fmi2Slave):
         self._set_guarded.clear()
         self._dirty = True
 
+    def check_inputs(self) -> str | None:
+        """:meth:`nonfinite_input`, searched only when an input may have become NaN or
+        infinite since the inputs were last found finite (a write other than of finite
+        values through :meth:`set_real`, which sums them: one C call per write instead of
+        a search of every input per step)."""
+        if not self._inputs_unchecked:
+            return None
+        bad = self.nonfinite_input()
+        if bad is None:
+            self._inputs_unchecked = False
+        return bad
+
     def nonfinite_input(self) -> str | None:
         """Name of the first NaN or infinite input element (``"q_ref[3] = nan"``), else None.
 
@@ -800,7 +820,7 @@ class CoopSlave(Fmi2Slave):
             self.error(f"{self.modelName}: fmi2DoStep at t = {current_time} {when} refused "
                        "(FMI 2.0, 4.2.4)")
             return False
-        bad = self.nonfinite_input()
+        bad = self.check_inputs()
         if bad is not None:
             self.error(f"{self.modelName}: input {bad} is not finite; step at t = "
                        f"{current_time} refused")
@@ -843,6 +863,7 @@ class CoopSlave(Fmi2Slave):
             else:
                 setattr(self, name, self._copy_state_value(name, value))
         self._dirty = True
+        self._inputs_unchecked = True
         self.parameters_version += 1
 
     # ------------------------------------------------------------------ model description

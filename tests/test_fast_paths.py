@@ -288,3 +288,38 @@ def test_nonfinite_input_names_the_element():
     s.set_real([vr["qd_ref[4]"]], [math.inf])
     assert s.nonfinite_input() == "qd_ref[4] = inf"
     assert not s.do_step(0.0, 0.01)
+
+
+def test_every_way_an_input_turns_nonfinite_is_caught_at_the_step():
+    """The input search runs only after a write that may have brought a NaN in (the
+    fast check of set_real sums the values); each such write is caught at do_step."""
+    s, vr = _slave(IRB2000)
+    q_ref = [vr[f"q_ref[{k}]"] for k in range(1, 7)]
+    assert s.do_step(0.0, 0.01)
+    # Finite values whose sum overflows: searched, nothing found, the step runs.
+    s.set_real(q_ref[:2], [1e308, 1e308])
+    assert math.isinf(sum([1e308, 1e308]))
+    assert s.check_inputs() is None
+    s.set_real(q_ref[:2], [0.1, 0.2])
+    assert s.do_step(0.01, 0.01)
+    # A NaN through the compiled write, then overwritten: the second step runs.
+    s.set_real(q_ref[2:4], [0.3, math.nan])
+    assert not s.do_step(0.02, 0.01)
+    s.set_real(q_ref[3:4], [0.4])
+    assert s.do_step(0.02, 0.01)
+    # Through pythonfmu's per-scalar setter (the path of a variable without a plan).
+    s.vars[vr["qd_ref[2]"]].setter(math.inf)
+    assert not s.do_step(0.03, 0.01)
+    s.set_real([vr["qd_ref[2]"]], [0.0])
+    assert s.do_step(0.03, 0.01)
+    # Through a state restore: a state saved while an input was NaN.
+    state = s._get_fmu_state()
+    s.set_real(q_ref[:1], [math.nan])
+    saved_nan = s._get_fmu_state()
+    s.set_real(q_ref[:1], [0.1])
+    assert s.do_step(0.04, 0.01)
+    s._set_fmu_state(saved_nan)
+    assert s.check_inputs() == "q_ref[1] = nan"
+    assert not s.do_step(0.05, 0.01)
+    s._set_fmu_state(state)
+    assert s.do_step(0.05, 0.01)

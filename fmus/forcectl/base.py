@@ -210,7 +210,7 @@ class ForceControllerBase(CoopSlave):
         self.last_q_ref = list(self.q_nom)
         self.last_qd_ref = list(self.qd_nom)
         self.chain_error = ""
-        self.filter_state = (self._measured() if self.nonfinite_input() is None
+        self.filter_state = (self._measured() if self.check_inputs() is None
                              else [0.0] * N_DOF)
 
     # ----------------------------------------------------------------- computation
@@ -255,7 +255,7 @@ class ForceControllerBase(CoopSlave):
         if self._gains is None:
             self._gains = self.gains()
         # A refresh right after a do_step that checked these very inputs skips the check.
-        bad = None if self._inputs_checked else self.nonfinite_input()
+        bad = None if self._inputs_checked else self.check_inputs()
         try:
             if bad is not None:
                 raise RoboticsError(f"input {bad} is not finite")
