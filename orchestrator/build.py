@@ -52,6 +52,7 @@ from fmpy.fmi2 import (
 
 from orchestrator.config import SystemConfig
 from orchestrator.errors import PackageError, SimulationError, SystemStructureError
+from orchestrator.native import NativeCall
 from orchestrator.package import C_IDENTIFIER, Limits, extract_archive
 
 #: FMI 2.0 status codes (fmi2Functions.h).
@@ -522,9 +523,11 @@ class FmuSlave:
     # -- fast path (stepping loop) ------------------------------------------------------
 
     def _raw(self, function: str, argtypes: tuple):
-        address = ctypes.cast(getattr(self.fmu.dll, function), c_void_p).value
         prototype = (CFUNCTYPE if self.release_gil else PYFUNCTYPE)(*argtypes)
-        return prototype(address)
+        return prototype(self._address(function))
+
+    def _address(self, function: str) -> int:
+        return ctypes.cast(getattr(self.fmu.dll, function), c_void_p).value
 
     def _bound(self, op: str, kind: str, vrs: Sequence[int],
                buffer: np.ndarray) -> Callable[[], int]:
@@ -533,9 +536,14 @@ class FmuSlave:
                             f"{np.dtype(BUFFER_DTYPES[kind]).name} array, got {buffer.dtype}")
         vr = np.ascontiguousarray(vrs, dtype=np.uint32)
         self._keep.extend((vr, buffer))
-        function = self._raw(_FAST_NAMES[(op, kind)], _SET_GET_ARGS)
+        name = _FAST_NAMES[(op, kind)]
+        function = self._raw(name, _SET_GET_ARGS)
         self._keep.append(function)
-        return partial(function, self.fmu.component, vr.ctypes.data, len(vr), buffer.ctypes.data)
+        call = partial(function, self.fmu.component, vr.ctypes.data, len(vr), buffer.ctypes.data)
+        call.native = NativeCall((self._address(name), self.fmu.component, vr.ctypes.data,
+                                  len(vr), buffer.ctypes.data), not self.release_gil,
+                                 (vr, buffer))
+        return call
 
     def setter(self, kind: str, vrs: Sequence[int], buffer: np.ndarray) -> Callable[[], int]:
         """A zero-argument call setting ``vrs`` from ``buffer``; returns the FMI status."""
@@ -549,7 +557,10 @@ class FmuSlave:
         """A call ``(t, h, no_set_prior) -> status``: ``fmi2DoStep`` of this instance."""
         function = self._raw("fmi2DoStep", _DO_STEP_ARGS)
         self._keep.append(function)
-        return partial(function, self.fmu.component)
+        call = partial(function, self.fmu.component)
+        call.native = NativeCall((self._address("fmi2DoStep"), self.fmu.component),
+                                 not self.release_gil)
+        return call
 
     def abandon(self) -> None:
         """Give the instance up without any call (after ``fmi2Fatal``; see Master.close)."""

@@ -90,6 +90,7 @@ from orchestrator.build import (
 from orchestrator.config import SystemConfig, VariableRef
 from orchestrator.errors import Interrupted, SimulationError, SspWarning, SystemStructureError
 from orchestrator.graph import algebraic_loops, format_loop, gauss_seidel_order
+from orchestrator.native import JacobiStep
 from orchestrator.parallel import _TEARDOWN_TIMEOUT, RAISED, STEP, STEP_B, WorkerError
 from orchestrator.transfer import GatherSpec, gather_call, sequence
 
@@ -337,6 +338,8 @@ class _Port:
     #: The FMI functions of ``setter`` and ``getter``, for messages (``fmi2SetReal``).
     set_name: str = "fmi2Set*"
     get_name: str = "fmi2Get*"
+    #: The gathers of ``gather``, one per type (for the C step, orchestrator.native).
+    gather_calls: list[Callable[[], object]] = field(default_factory=list)
 
 
 class _ParallelStep(NamedTuple):
@@ -582,7 +585,7 @@ class Master:
                          sequence(gathers_b), _chain(getters_b, get_names), getters_b,
                          remote_gathers,
                          _call_name("fmi2Set", list(self._feeds[name])),
-                         _call_name("fmi2Get", list(self._reads[name])))
+                         _call_name("fmi2Get", list(self._reads[name])), gathers)
             self._ports[name] = port
             for gather in (port.gather, port.gather_b):
                 if gather is not None:
@@ -817,6 +820,7 @@ class Master:
                 p = self._ports[group[0]]
                 stages.append((p.gather, p.setter, p.stepper, p.getter, p.name))
         self._gauss_seidel = stages
+        self._native = self._native_step(ports)
         self._workers: list[tuple] = []
         self._order = {name: i for i, name in enumerate(self._ports)}
         if self._pool is None:
@@ -1016,8 +1020,55 @@ class Master:
             warnings.warn(f"output {name} is NaN at t = {t:.12g} s (or before, within the "
                           f"last {self._chunk_steps} steps){fed}", SspWarning, stacklevel=2)
 
+    def _native_step(self, ports: list[_Port]) -> tuple | None:
+        """The C step of the Jacobi loop (:mod:`orchestrator.native`) and, per phase of
+        its calls, the component, FMI function and whether a failure is reported at the
+        step's end (the getters): None when it does not apply (there are workers, a
+        component is no FMU, a value map, timers) and the Python loop runs."""
+        if self._pool is not None or self.timing is not None:
+            return None
+        calls = {"set": [], "step": [], "get": []}
+        for p in ports:
+            calls["set"] += [(c, p.name, f"fmi2Set{kind}")
+                             for c, kind in zip(p.set_calls, self._feeds[p.name], strict=True)]
+            calls["step"].append((p.stepper, p.name, "fmi2DoStep"))
+            calls["get"] += [(c, p.name, f"fmi2Get{kind}")
+                             for c, kind in zip(p.get_calls, self._reads[p.name], strict=True)]
+        step = JacobiStep.plan([g for p in ports for g in p.gather_calls],
+                               *([c for c, _, _ in calls[phase]]
+                                 for phase in ("set", "step", "get")))
+        if step is None:
+            return None
+        return step, {phase: [(name, function) for _, name, function in entries]
+                      for phase, entries in calls.items()}
+
+    def _run_jacobi_native(self, t0: float, h: float, k0: int, k1: int, observe: list,
+                           end: float) -> None:
+        """:meth:`_run_jacobi` with each step's calls made by the C step."""
+        native, failed_calls = self._native
+        step = native.step
+        fill = self._fill_row
+        t = self._t_end
+        try:
+            for k in range(k0, k1):
+                dt, t_next = _step(t, t0 + (k + 1) * h, end)
+                failure = step(t, dt)
+                if failure:
+                    status, phase, index = failure
+                    component, function = failed_calls[phase][index]
+                    self._fail(component, function, status, t_next if phase == "get" else t)
+                row = fill(t_next)
+                t = t_next
+                for f in observe:
+                    f(row)
+        finally:
+            self._t_end = t
+
     def _run_jacobi(self, t0: float, h: float, k0: int, k1: int, observe: list,
                     end: float) -> None:
+        if self._native is not None:
+            self._run_jacobi_native(t0, h, k0, k1, observe, end)
+            return
         gathers, setters, steppers, getters = self._jacobi
         fill = self._fill_row
         names = self._names
@@ -1355,9 +1406,10 @@ class Master:
 
 def _fill_real(row: np.ndarray, tail: np.ndarray, values: np.ndarray, indices: np.ndarray,
                time: float) -> np.ndarray:
-    """Fast row of Real-only recordings: ``row = [time, values[indices]...]``."""
+    """Fast row of Real-only recordings: ``row = [time, values[indices]...]`` (the
+    ndarray method: ``np.take`` would add a Python-level dispatch to every step)."""
     row[0] = time
-    np.take(values, indices, out=tail, mode="clip")
+    values.take(indices, out=tail, mode="clip")
     return row
 
 

@@ -17,6 +17,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from orchestrator.native import NativeGather
+
 __all__ = ["GatherSpec", "gather_call", "sequence"]
 
 
@@ -35,12 +37,22 @@ class GatherSpec(NamedTuple):
 
 def gather_call(values: np.ndarray, out: np.ndarray, spec: GatherSpec) -> Callable[[], None]:
     """A call filling ``out`` (the inputs) from ``values`` (the value buffer) by ``spec``."""
-    calls = [partial(np.take, values, np.array(spec.src, dtype=np.intp), out=out, mode="clip")]
-    if spec.factor is not None:
-        calls.append(partial(_affine, out, np.array(spec.factor), np.array(spec.offset)))
+    index = np.array(spec.src, dtype=np.intp)
+    factor = None if spec.factor is None else np.array(spec.factor)
+    offset = None if spec.offset is None else np.array(spec.offset)
+    # The ndarray method, not np.take: the same copy without a Python-level dispatch.
+    calls = [partial(values.take, index, out=out, mode="clip")]
+    if factor is not None:
+        calls.append(partial(_affine, out, factor, offset))
     if spec.tables:
         calls.append(partial(_remap, out, list(spec.tables)))
-    return sequence(calls)
+    call = sequence(calls)
+    if not spec.tables and (factor is None or values.dtype == np.float64):
+        try:  # the same gather in the C step (orchestrator.native), where it applies
+            call.native = NativeGather(values, index, out, factor, offset)
+        except (KeyError, TypeError):  # another dtype: the Python loop only
+            pass
+    return call
 
 
 def sequence(calls: list[Callable]) -> Callable | None:

@@ -173,3 +173,26 @@ def test_unsupported_controller_options_are_refused():
     with pytest.raises(ValueError, match=r"active\[2\] = False"):
         monolithic.build_blocks(experiment("direct_force_fref0"),
                                 {"controller": {"active[2]": False}})
+
+
+@pytest.mark.parametrize("name", EQUALITY_RUNS)
+def test_the_c_step_gives_the_python_loops_bits(ssp_package, name, monkeypatch):
+    """Each scheme's run steps with the Jacobi step in C (orchestrator.native), and it
+    gives the same bits as the Python loop (whose agreement with the monolithic oracle
+    is the test above)."""
+    from orchestrator import master as master_module
+
+    built = []
+    original = master_module.Master._native_step
+
+    def spy(self, ports):
+        built.append(original(self, ports))
+        return built[-1]
+    monkeypatch.setattr(master_module.Master, "_native_step", spy)
+    fast = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
+    assert built[-1] is not None, f"{name}: the C step was not used"
+    monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports: None)
+    slow = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
+    assert fast.dtype.names == slow.dtype.names and len(fast) == 301
+    for column in fast.dtype.names:
+        np.testing.assert_array_equal(fast[column], slow[column], err_msg=column)
