@@ -27,8 +27,9 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
 
 * the whole default run (``admittance_fref0_pulse``, what ``orchestrator run
   build/ssp/cooperative.ssp --output x.csv`` does): wall time, real-time factor and
-  microseconds per step, in memory, with the CSV by the writer process (the default)
-  and with the CSV formatted in-process, best of ``--repeats``; and the command line
+  microseconds per step, in memory (also with the Python stepping loop in place of the
+  C step of :mod:`orchestrator.native`), with the CSV by the writer process (the
+  default) and with the CSV formatted in-process, best of ``--repeats``; and the command line
   itself (interpreter start and imports included). In memory, with the CSV and on the
   command line also in two processes (``jobs=2``, the placement
   :data:`scenarios.experiments.PLACEMENT_TWO_PROCESSES`, which the SSDs carry; in memory
@@ -307,6 +308,17 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
         yield
 
     @contextlib.contextmanager
+    def python_loop():
+        from orchestrator.master import Master
+
+        saved = Master._native_step
+        Master._native_step = lambda self, ports, **options: None  # no C step (orchestrator.native)
+        try:
+            yield
+        finally:
+            Master._native_step = saved
+
+    @contextlib.contextmanager
     def inline_csv():
         saved = record.PROCESS_MIN_VALUES
         record.PROCESS_MIN_VALUES = 1 << 62  # never reached: the in-process writer
@@ -327,6 +339,8 @@ def whole_run(ssp: Path, stop: float, repeats: int) -> str:
         # package without a placement annotation gets) explicitly.
         two = dict(jobs=2, placement=PLACEMENT)
         modes = (("in memory (no CSV)", contextlib.nullcontext, dict(in_memory=True)),
+                 ("in memory, the Python loop (no C step)", python_loop,
+                  dict(in_memory=True)),
                  ("in memory, 2 processes", contextlib.nullcontext,
                   dict(in_memory=True, **two)),
                  ("in memory, 2 processes, worker started by the run", fresh_workers,

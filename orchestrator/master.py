@@ -820,7 +820,7 @@ class Master:
                 p = self._ports[group[0]]
                 stages.append((p.gather, p.setter, p.stepper, p.getter, p.name))
         self._gauss_seidel = stages
-        self._native = self._native_step(ports)
+        self._native = self._native_step(ports) if self._pool is None else None
         self._workers: list[tuple] = []
         self._order = {name: i for i, name in enumerate(self._ports)}
         if self._pool is None:
@@ -841,6 +841,10 @@ class Master:
             _ParallelStep([p.gather_b for p in local if p.gather_b is not None], setters,
                           steppers, [p.getter for p in local if p.getter is not None],
                           self._fill_rows[1])]
+        # The master's own calls of each, after its gathers, in C where they can be.
+        natives = [self._native_step(local, gathers=False, second=second)
+                   for second in (True, False)]
+        self._parallel_native = None if None in natives else natives
         for worker in self._pool.workers:
             mine = [p for p in ports if p.name in worker.components]
             if not mine:
@@ -1020,12 +1024,15 @@ class Master:
             warnings.warn(f"output {name} is NaN at t = {t:.12g} s (or before, within the "
                           f"last {self._chunk_steps} steps){fed}", SspWarning, stacklevel=2)
 
-    def _native_step(self, ports: list[_Port]) -> tuple | None:
-        """The C step of the Jacobi loop (:mod:`orchestrator.native`) and, per phase of
-        its calls, the component, FMI function and whether a failure is reported at the
-        step's end (the getters): None when it does not apply (there are workers, a
-        component is no FMU, a value map, timers) and the Python loop runs."""
-        if self._pool is not None or self.timing is not None:
+    def _native_step(self, ports: list[_Port], gathers: bool = True,
+                     second: bool = False) -> tuple | None:
+        """The C step (:mod:`orchestrator.native`) of the Jacobi step of ``ports``, and
+        per phase of its calls the component and FMI function each names in a failure:
+        None when it does not apply (a component is no FMU, a value map, timers) and the
+        Python loop runs. ``gathers``: with the ports' gathers (a process of its own;
+        with workers the master gathers before it records a row); ``second``: the
+        getters of the second value buffer (with workers, a step reading the first)."""
+        if self.timing is not None:
             return None
         calls = {"set": [], "step": [], "get": []}
         for p in ports:
@@ -1033,8 +1040,9 @@ class Master:
                              for c, kind in zip(p.set_calls, self._feeds[p.name], strict=True)]
             calls["step"].append((p.stepper, p.name, "fmi2DoStep"))
             calls["get"] += [(c, p.name, f"fmi2Get{kind}")
-                             for c, kind in zip(p.get_calls, self._reads[p.name], strict=True)]
-        step = JacobiStep.plan([g for p in ports for g in p.gather_calls],
+                             for c, kind in zip(p.get_calls_b if second else p.get_calls,
+                                                self._reads[p.name], strict=True)]
+        step = JacobiStep.plan([g for p in ports for g in p.gather_calls] if gathers else [],
                                *([c for c, _, _ in calls[phase]]
                                  for phase in ("set", "step", "get")))
         if step is None:
@@ -1172,6 +1180,32 @@ class Master:
             for component, seconds in spent.items():
                 self.timing[component] += seconds
 
+    def _own_step(self, setters: list, steppers: list, getters: list, t: float,
+                  h: float) -> tuple | None:
+        """The master's own calls of a step with workers (after its gathers): the failure
+        (see :meth:`_failure`) of the first that failed, or None."""
+        f = None
+        try:
+            for calls, phase_args in ((setters, ()), (steppers, (t, h, 1)), (getters, ())):
+                for f in calls:
+                    status = f(*phase_args)
+                    if status > 1:
+                        return self._failure("status", *self._name_of(f), status, t, h)
+        except Exception as exc:  # a Python slave raised inside its call
+            if id(f) not in self._names:
+                raise
+            return self._failure("raised", *self._names[id(f)], exc, t, h)
+        return None
+
+    def _own_step_native(self, native: tuple, t: float, h: float) -> tuple | None:
+        """:meth:`_own_step` by the C step (:meth:`_native_step`)."""
+        step, failed_calls = native
+        failure = step.step(t, h)
+        if not failure:
+            return None
+        status, phase, index = failure
+        return self._failure("status", *failed_calls[phase][index], status, t, h)
+
     def _failure(self, kind: str, component: str, function: str, what, t: float,
                  h: float) -> tuple:
         """A failure sortable in the sequential step's order: phase (set, step, get),
@@ -1213,8 +1247,8 @@ class Master:
         the last step done is recorded on the way out, whatever ends the loop.
         """
         workers = self._workers
-        names = self._names
         steps = self._parallel_steps
+        natives = self._parallel_native
         pending = None  # the row of the last step done, not recorded yet
         try:
             done = self._t_end  # where the last step ended: t0 + k0*h, to an ulp
@@ -1233,32 +1267,10 @@ class Master:
                     for f in observe:
                         f(row)
                 failures = []
-                f = None
-                try:
-                    for f in setters:
-                        status = f()
-                        if status > 1:
-                            failures.append(self._failure("status", *self._name_of(f), status,
-                                                          t, dt))
-                            break
-                    else:
-                        for f in steppers:
-                            status = f(t, dt, 1)
-                            if status > 1:
-                                failures.append(self._failure("status", *self._name_of(f),
-                                                              status, t, dt))
-                                break
-                        else:
-                            for f in getters:
-                                status = f()
-                                if status > 1:
-                                    failures.append(self._failure("status", *self._name_of(f),
-                                                                  status, t, dt))
-                                    break
-                except Exception as exc:  # a Python slave raised inside its call
-                    if id(f) not in names:
-                        raise
-                    failures.append(self._failure("raised", *names[id(f)], exc, t, dt))
+                failure = (self._own_step(setters, steppers, getters, t, dt)
+                           if natives is None else self._own_step_native(natives[k & 1], t, dt))
+                if failure is not None:
+                    failures.append(failure)
                 for worker, _, worker_names in workers:
                     try:
                         failure = self._worker_failure(worker, worker_names, *worker.wait(),

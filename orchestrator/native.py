@@ -1,10 +1,12 @@
-"""The Jacobi step in C (``orchestrator/_jacobi.c``), for a system of FMUs in one process.
+"""The Jacobi step in C (``orchestrator/_jacobi.c``).
 
 :class:`JacobiStep` runs one communication step of :meth:`Master._run_jacobi
 <orchestrator.master.Master._run_jacobi>` (the input gathers, then every setter, every
 ``fmi2DoStep`` and every getter, in the same order, stopping at the first status above
 fmi2Warning) in one call, instead of some 18 ctypes calls and their Python loop per step
-of the cooperative experiments. The values are the same to the bit: the gathers copy
+of the cooperative experiments. With worker processes (``jobs``) each process steps its
+own components so: a worker with its gathers, the master without (it gathers before it
+records the last row). The values are the same to the bit: the gathers copy
 (and, for a connection with a linear transformation, multiply, then add, as numpy does),
 and the FMI calls get the same arguments.
 

@@ -86,6 +86,7 @@ from orchestrator.build import (
     mirror_log,
 )
 from orchestrator.errors import PlacementError, SimulationError, SspError
+from orchestrator.native import JacobiStep
 from orchestrator.process import how_ended, ignore_master_signals, spawn_deaf
 from orchestrator.transfer import gather_call
 
@@ -1102,6 +1103,12 @@ class _WorkerState:
         # The handle of each setter, stepper and getter (of a STEP; a STEP_B's getters
         # belong to the same components), by the index a failure reports.
         indexed = (*set_handles, *step_handles, *getters_b)
+        # Each step in C where every call can be (orchestrator.native), as the master's.
+        natives = None if timing else [JacobiStep.plan(gathers[b], setters, steppers,
+                                                       getters[b]) for b in (0, 1)]
+        if natives is not None and None in natives:
+            natives = None
+        first_of = {"set": 0, "step": n_set, "get": n_set + n_step}
         ints, floats, parent = self.ints, self.floats, self.parent
         while True:
             spins = 0
@@ -1121,6 +1128,17 @@ class _WorkerState:
             second = command == STEP_B
             index = 0
             status = 0
+            if natives is not None:
+                failure = natives[second].step(t, h)
+                if failure:
+                    status, phase, index = failure
+                    index += first_of[phase]
+                    if status == FMI2_FATAL:
+                        self._status(self.owners[indexed[index]], status)
+                ints[_INDEX] = index
+                ints[_STATUS] = status
+                ints[_DONE] = seq
+                continue
             try:
                 for f in gathers[second]:
                     f()

@@ -28,8 +28,8 @@ def plans(monkeypatch):
     built = []
     original = master_module.Master._native_step
 
-    def spy(self, ports):
-        result = original(self, ports)
+    def spy(self, ports, **options):
+        result = original(self, ports, **options)
         built.append(result)
         return result
     monkeypatch.setattr(master_module.Master, "_native_step", spy)
@@ -37,7 +37,7 @@ def plans(monkeypatch):
 
 
 def python_loop(monkeypatch):
-    monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports: None)
+    monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports, **options: None)
 
 
 def test_the_compiled_step_is_installed():
@@ -135,3 +135,41 @@ def test_a_gather_of_another_dtype_is_left_to_the_python_loop():
     with pytest.raises(TypeError, match="linear transformation only of float64"):
         native.NativeGather(np.zeros(3, np.int32), np.array([0]), np.zeros(1, np.int32),
                             np.ones(1), np.zeros(1))
+
+
+@pytest.mark.parametrize("placement", [{"src": 0, "g": 1, "i": 0, "a": 1, "b": 0},
+                                       {"src": 1, "g": 1, "i": 1, "a": 0, "b": 0}])
+def test_with_a_worker_each_side_steps_in_c_with_the_same_bits(tmp_path, test_fmus, plans,
+                                                               monkeypatch, placement):
+    ssp = typed_system(tmp_path, test_fmus)
+    fast = run(ssp, step_size=0.01, jobs=2, placement=placement)
+    # The master's side, for either value buffer (a description of the system, before
+    # the FMUs are instantiated, builds a master of no FMUs first).
+    assert len(plans) >= 2 and None not in plans[-2:]
+    python_loop(monkeypatch)
+    slow = run(ssp, step_size=0.01)
+    for name in fast.dtype.names:
+        np.testing.assert_array_equal(fast[name], slow[name], err_msg=name)
+
+
+@pytest.mark.parametrize("f_in", [0, 1])
+def test_with_a_worker_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch,
+                                                         f_in):
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 0)]),
+             ("i", "Integrator", [IN, ("x", "output")], [])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u"), ("f.y", "i.u")])
+    placement = {"src": 1 - f_in, "f": f_in, "i": 1 - f_in}
+    outcomes = []
+    for loop in ("c", "python"):
+        if loop == "python":
+            python_loop(monkeypatch)  # and one process
+        out = tmp_path / f"{loop}.csv"
+        with pytest.raises(SimulationError) as err:
+            run(ssp, step_size=0.1, output=out, jobs=2 if loop == "c" else 1,
+                placement=placement if loop == "c" else None)
+        outcomes.append((str(err.value).split("\nFMU log:")[0], err.value.time,
+                         read_csv(out)["f.y"].tolist()))
+    assert outcomes[0] == outcomes[1]
+    assert outcomes[0][0] == ("component 'f': fmi2DoStep returned fmi2Discard in the step "
+                              "from t = 0.5 s")

@@ -185,13 +185,13 @@ def test_the_c_step_gives_the_python_loops_bits(ssp_package, name, monkeypatch):
     built = []
     original = master_module.Master._native_step
 
-    def spy(self, ports):
-        built.append(original(self, ports))
+    def spy(self, ports, **options):
+        built.append(original(self, ports, **options))
         return built[-1]
     monkeypatch.setattr(master_module.Master, "_native_step", spy)
     fast = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
     assert built[-1] is not None, f"{name}: the C step was not used"
-    monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports: None)
+    monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports, **options: None)
     slow = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
     assert fast.dtype.names == slow.dtype.names and len(fast) == 301
     for column in fast.dtype.names:
