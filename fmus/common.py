@@ -298,6 +298,10 @@ class CoopSlave(Fmi2Slave):
         self._real_slots: dict[int, _Slot] = {}
         self._get_plans: dict[tuple[int, ...], tuple | None] = {}
         self._set_plans: dict[tuple[int, ...], tuple | None] = {}
+        # The last vr list of each (a master passes the same one every step) and its plan:
+        # a list comparison instead of a tuple, its hash and the look-up.
+        self._last_get: tuple[list | None, tuple | None] = (None, None)
+        self._last_set: tuple[list | None, Callable | None] = (None, None)
         # Value references of the fixed parameters by type and of the Real parameters
         # (computed when first needed) and, per vr list of set_real, whether it holds a
         # Real parameter (checked after initialization, see _drop_fixed).
@@ -331,6 +335,7 @@ class CoopSlave(Fmi2Slave):
         self._scalars[name] = names
         self._get_plans.clear()
         self._set_plans.clear()
+        self._last_get = self._last_set = (None, None)
 
     def set_units(self, name: str, units: Sequence[str]) -> None:
         """Give each element ``name[k]`` of a declared vector its own unit (a vector of
@@ -564,10 +569,13 @@ class CoopSlave(Fmi2Slave):
         declared with the ``add_*`` helpers go through pythonfmu's per-scalar path (which
         raises ``TypeError`` for a non-Real variable).
         """
-        key = tuple(vrs)
-        plan = self._get_plans.get(key, _UNSEEN)
-        if plan is _UNSEEN:
-            plan = self._compile(key, self._get_plans, _get_plan)
+        last, plan = self._last_get
+        if type(vrs) is not list or vrs != last:  # (pythonfmu passes a list)
+            key = tuple(vrs)
+            plan = self._get_plans.get(key, _UNSEEN)
+            if plan is _UNSEEN:
+                plan = self._compile(key, self._get_plans, _get_plan)
+            self._last_get = (list(vrs), plan)
         if plan is None:
             return super().get_real(vrs)
         refresh, read = plan
@@ -588,6 +596,13 @@ class CoopSlave(Fmi2Slave):
         ValueError
             When ``values`` and ``vrs`` differ in length.
         """
+        last, plan = self._last_set
+        if type(vrs) is list and vrs == last and len(values) == len(last):  # see below
+            plan(self, values)
+            self._dirty = True
+            if not math.isfinite(sum(values)):
+                self._inputs_unchecked = True
+            return
         key = tuple(vrs)
         if len(values) != len(key):
             raise ValueError(f"{self.modelName}: fmi2SetReal got {len(values)} values for "
@@ -615,6 +630,8 @@ class CoopSlave(Fmi2Slave):
         if plan is None:
             super().set_real(vrs, values)
             return
+        if not guarded:  # no parameter: the next call with this list takes the fast path
+            self._last_set = (list(vrs), plan)
         plan(self, values)
         self._dirty = True
         if not math.isfinite(sum(values)):  # finite values leave the inputs finite
@@ -755,6 +772,7 @@ class CoopSlave(Fmi2Slave):
         self.initialized = True
         self._in_initialization = False
         self._set_guarded.clear()
+        self._last_set = (None, None)
         self._dirty = True
 
     def check_inputs(self) -> str | None:

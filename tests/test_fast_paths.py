@@ -323,3 +323,30 @@ def test_every_way_an_input_turns_nonfinite_is_caught_at_the_step():
     assert not s.do_step(0.05, 0.01)
     s._set_fmu_state(state)
     assert s.do_step(0.05, 0.01)
+
+
+def test_the_last_vr_list_is_remembered_and_every_check_still_holds():
+    s, vr = _slave(IRB2000)
+    q_ref = [vr[f"q_ref[{k}]"] for k in range(1, 7)]
+    q = [vr[f"q[{k}]"] for k in range(1, 7)]
+    for values in ([0.1] * 6, [0.2] * 6):  # the second call takes the remembered plan
+        s.set_real(list(q_ref), values)
+        assert s.q_ref == values
+    with pytest.raises(ValueError, match="fmi2SetReal got 5 values for 6 value references"):
+        s.set_real(list(q_ref), [0.3] * 5)
+    s.set_real(np.array(q_ref), np.full(6, 0.4))  # not a list: no memory, same result
+    assert s.q_ref == [0.4] * 6
+    # A list with a fixed parameter is never remembered: each write is dropped, each warned.
+    with_t = q_ref[:1] + [vr["T[3]"]]
+    for _ in range(2):
+        s.set_real(list(with_t), [0.5, 9.0])
+    assert sum("parameter T[3] is fixed" in m.msg for m in s.log_queue) == 2
+    assert s.q_ref[0] == 0.5 and s.T[2] != 9.0
+    assert s.do_step(0.0, 0.01)
+    first = s.get_real(list(q))
+    assert s.get_real(list(q)) == first == Fmi2Slave.get_real(s, q)
+    assert s.get_real(np.array(q)) == first
+    assert s.get_real(list(q_ref[:2])) == [0.5, 0.4]  # another list, another plan
+    assert s.get_real(list(q)) == first
+    s.set_real(list(q_ref), [0.1] * 5 + [math.nan])  # the remembered list: still checked
+    assert not s.do_step(0.01, 0.01)
