@@ -53,6 +53,13 @@ typedef struct {
     size_t n_getters;
 } coop_plan;
 
+/* The layout of the structures above: orchestrator/native.py declares the same, and uses
+ * the module only when this says the version it was written for. */
+int coop_jacobi_layout(void)
+{
+    return 1;
+}
+
 /* Phases of a failed call, in *failed = phase * 1000000 + index. */
 enum { SET_PHASE = 1, STEP_PHASE = 2, GET_PHASE = 3 };
 

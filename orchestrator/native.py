@@ -57,13 +57,20 @@ class _Plan(Structure):
 #: Phase of a failed call in the C step's report (``phase * 1000000 + index``).
 _PHASES = {1: "set", 2: "step", 3: "get"}
 
+#: The layout of the structures above, as ``coop_jacobi_layout()`` of the module says it
+#: (a module compiled from an older ``_jacobi.c`` is not used).
+LAYOUT = 1
+
 
 @cache
 def _functions() -> tuple[Callable, Callable] | None:
     """``coop_jacobi_step`` called with the GIL held and with it released, or None when
-    the compiled module is not installed."""
+    the compiled module is not installed or was compiled for another layout."""
     spec = importlib.util.find_spec("orchestrator._jacobi")
     if spec is None or not spec.origin:
+        return None
+    library = ctypes.PyDLL(spec.origin)
+    if not hasattr(library, "coop_jacobi_layout") or library.coop_jacobi_layout() != LAYOUT:
         return None
     found = []
     for loader in (ctypes.PyDLL, ctypes.CDLL):
@@ -75,7 +82,7 @@ def _functions() -> tuple[Callable, Callable] | None:
 
 
 def available() -> bool:
-    """Whether the compiled step is installed."""
+    """Whether the compiled step is installed, for this layout."""
     return _functions() is not None
 
 
@@ -90,6 +97,8 @@ class NativeGather:
         if dst.dtype != src.dtype or (factor is not None and self.kind != 0):
             raise TypeError("a native gather copies float64 or int32 values to their type, "
                             "a linear transformation only of float64")
+        if any(a is not None and a.dtype != np.float64 for a in (factor, offset)):
+            raise TypeError("a native gather's factors and offsets are float64")
         self.arrays = [np.ascontiguousarray(a) if a is not None else None
                        for a in (src, np.asarray(index, dtype=np.intp), dst, factor, offset)]
         for a in (src, dst):

@@ -38,8 +38,10 @@ class GatherSpec(NamedTuple):
 def gather_call(values: np.ndarray, out: np.ndarray, spec: GatherSpec) -> Callable[[], None]:
     """A call filling ``out`` (the inputs) from ``values`` (the value buffer) by ``spec``."""
     index = np.array(spec.src, dtype=np.intp)
-    factor = None if spec.factor is None else np.array(spec.factor)
-    offset = None if spec.offset is None else np.array(spec.offset)
+    # float64 whatever the connection holds (an int factor, a numpy float32): the values
+    # numpy's promotion gave, and the C step reads doubles.
+    factor = None if spec.factor is None else np.array(spec.factor, dtype=np.float64)
+    offset = None if spec.offset is None else np.array(spec.offset, dtype=np.float64)
     # The ndarray method, not np.take: the same copy without a Python-level dispatch.
     calls = [partial(values.take, index, out=out, mode="clip")]
     if factor is not None:

@@ -20,6 +20,7 @@ from orchestrator import native
 from orchestrator.errors import SimulationError
 from orchestrator.record import read_csv
 from orchestrator.run import run
+from orchestrator.transfer import GatherSpec, gather_call
 
 
 @pytest.fixture
@@ -43,7 +44,8 @@ def python_loop(monkeypatch):
 def test_the_compiled_step_is_installed():
     # pyproject.toml builds it (optional: an install without a C compiler runs the Python
     # loop); this machine has one, so a missing module is a broken install.
-    assert native.available()
+    assert native.available(), ("orchestrator._jacobi is missing or was compiled from an "
+                                "older _jacobi.c: pip install -e . (make) builds it")
 
 
 def typed_system(tmp_path, test_fmus):
@@ -128,6 +130,21 @@ def test_where_a_call_is_no_plain_fmi_call_the_python_loop_runs(tmp_path, test_f
     assert plans[-1] is not None
 
 
+def test_a_gather_in_c_equals_the_python_gather_whatever_the_factors_type():
+    # A configuration built in code may give ints or float32 factors (an SSP file gives
+    # floats): both gathers take them as float64.
+    values = np.array([1.5, 2.5, -0.1])
+    for factor, offset in (((2, 3), (1, 0)), ((np.float32(0.1), 2.0), (1, np.float32(0.3)))):
+        spec = GatherSpec((0, 2), factor, offset, None)
+        python_out, c_out = np.zeros(2), np.zeros(2)
+        gather_call(values, python_out, spec)()
+        step = native.JacobiStep.plan([gather_call(values, c_out, spec)], [], [], [])
+        assert step.step(0.0, 1.0) == 0
+        assert c_out.tobytes() == python_out.tobytes()
+        np.testing.assert_allclose(python_out, np.array(values[[0, 2]]) * np.array(
+            factor, dtype=float) + np.array(offset, dtype=float))
+
+
 def test_a_gather_of_another_dtype_is_left_to_the_python_loop():
     values = np.zeros(4, dtype=np.float32)
     with pytest.raises(KeyError):
@@ -135,6 +152,9 @@ def test_a_gather_of_another_dtype_is_left_to_the_python_loop():
     with pytest.raises(TypeError, match="linear transformation only of float64"):
         native.NativeGather(np.zeros(3, np.int32), np.array([0]), np.zeros(1, np.int32),
                             np.ones(1), np.zeros(1))
+    with pytest.raises(TypeError, match="factors and offsets are float64"):
+        native.NativeGather(np.zeros(3), np.array([0]), np.zeros(1), np.ones(1, np.int64),
+                            np.zeros(1))
 
 
 @pytest.mark.parametrize("placement", [{"src": 0, "g": 1, "i": 0, "a": 1, "b": 0},
