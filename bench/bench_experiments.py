@@ -48,6 +48,9 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   twins' time inside their FMI calls is the cost of the calls themselves (ctypes,
   pythonfmu's C wrapper, its Python entry); the real FMUs' time inside the calls minus
   that is the FMUs' computation; the rest of the run is the orchestrator's own work.
+  The timers around every call make these runs step with the Python loop (the C step of
+  :mod:`orchestrator.native` has no timers): the orchestrator's share is the Python
+  loop's, which the C step cuts (``bench/bench_instructions.py`` counts both).
   Then the plain-float ``robotics`` kernels one step needs (:func:`kernel_floor`), and
   the best real-time factor that FMI calls + orchestrator + kernels leave, against the
   10x target.

@@ -185,7 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--timing", action="store_true",
                      help="after the run, print (to stderr) the microseconds per step "
                           "spent in each component's FMI calls, per process, and a "
-                          "balanced --place for --jobs N (N = 2 when --jobs is 1)")
+                          "balanced --place for --jobs N (N = 2 when --jobs is 1); the "
+                          "timed run steps in Python, not with the C step")
     run.add_argument("--no-progress", action="store_true",
                      help="no progress bar (it is shown only when stderr is a terminal)")
     run.add_argument("--quiet", "-q", action="store_true", help="no summary line")
