@@ -16,9 +16,10 @@ vector), with a unit and a description. The base class then provides:
   function of the attributes and elements it touches (one list display to read, one
   slice assignment per run of consecutive elements to write), instead of pythonfmu's
   per-scalar getter and setter calls (the per-scalar getters stay registered and give
-  the same values). A vector variable is a plain list of floats, the form the plain-float
-  ``robotics`` kernels take and return (assign in place, ``x[:] = values``, or a new
-  list); a scalar is a float. Their memos key on :func:`exact_key`;
+  the same values); the last list of each is remembered with its plan (a master passes
+  the same one every step). A vector variable is a plain list of floats, the form the
+  plain-float ``robotics`` kernels take and return (assign in place, ``x[:] = values``,
+  or a new list); a scalar is a float. Their memos key on :func:`exact_key`;
 * input checking: a ``doStep`` with a NaN or infinite input is refused with
   ``fmi2Discard`` and an error message naming the input (the values of each fmi2SetReal
   are summed; the inputs are searched for the culprit only after a sum that is not
@@ -598,10 +599,7 @@ class CoopSlave(Fmi2Slave):
         """
         last, plan = self._last_set
         if type(vrs) is list and vrs == last and len(values) == len(last):  # see below
-            plan(self, values)
-            self._dirty = True
-            if not math.isfinite(sum(values)):
-                self._inputs_unchecked = True
+            self._write(plan, values)
             return
         key = tuple(vrs)
         if len(values) != len(key):
@@ -632,6 +630,9 @@ class CoopSlave(Fmi2Slave):
             return
         if not guarded:  # no parameter: the next call with this list takes the fast path
             self._last_set = (list(vrs), plan)
+        self._write(plan, values)
+
+    def _write(self, plan: Callable, values: Sequence[float]) -> None:
         plan(self, values)
         self._dirty = True
         if not math.isfinite(sum(values)):  # finite values leave the inputs finite

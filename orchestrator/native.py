@@ -97,14 +97,15 @@ class NativeGather:
         if dst.dtype != src.dtype or (factor is not None and self.kind != 0):
             raise TypeError("a native gather copies float64 or int32 values to their type, "
                             "a linear transformation only of float64")
-        if any(a is not None and a.dtype != np.float64 for a in (factor, offset)):
-            raise TypeError("a native gather's factors and offsets are float64")
-        self.arrays = [np.ascontiguousarray(a) if a is not None else None
-                       for a in (src, np.asarray(index, dtype=np.intp), dst, factor, offset)]
-        for a in (src, dst):
-            if not a.flags.c_contiguous:
-                raise TypeError("a native gather needs contiguous value buffers")
-        self.arrays[0], self.arrays[2] = src, dst  # the buffers themselves, never copies
+        if (factor is None) != (offset is None) or any(
+                a is not None and a.dtype != np.float64 for a in (factor, offset)):
+            raise TypeError("a native gather's factors and offsets are float64, both given")
+        if not all(a.flags.c_contiguous for a in (src, dst)):
+            raise TypeError("a native gather needs contiguous value buffers")
+        # The buffers themselves (never copies); the index and factors as contiguous.
+        self.arrays = (src, np.ascontiguousarray(index, dtype=np.intp), dst,
+                       *(None if a is None else np.ascontiguousarray(a)
+                         for a in (factor, offset)))
 
     def structure(self) -> _Gather:
         src, index, dst, factor, offset = self.arrays

@@ -49,7 +49,7 @@ def gather_call(values: np.ndarray, out: np.ndarray, spec: GatherSpec) -> Callab
     if spec.tables:
         calls.append(partial(_remap, out, list(spec.tables)))
     call = sequence(calls)
-    if not spec.tables and (factor is None or values.dtype == np.float64):
+    if not spec.tables:  # a value map is a dict look-up: the Python loop only
         try:  # the same gather in the C step (orchestrator.native), where it applies
             call.native = NativeGather(values, index, out, factor, offset)
         except (KeyError, TypeError):  # another dtype: the Python loop only

@@ -155,6 +155,8 @@ def test_a_gather_of_another_dtype_is_left_to_the_python_loop():
     with pytest.raises(TypeError, match="factors and offsets are float64"):
         native.NativeGather(np.zeros(3), np.array([0]), np.zeros(1), np.ones(1, np.int64),
                             np.zeros(1))
+    with pytest.raises(TypeError, match="both given"):  # C would read the missing one
+        native.NativeGather(np.zeros(3), np.array([0]), np.zeros(1), np.ones(1))
 
 
 @pytest.mark.parametrize("placement", [{"src": 0, "g": 1, "i": 0, "a": 1, "b": 0},
