@@ -30,7 +30,7 @@ from functools import cache
 
 import numpy as np
 
-__all__ = ["JacobiStep", "available"]
+__all__ = ["JacobiStep", "NativeCall", "NativeGather", "available"]
 
 
 class _Gather(Structure):
@@ -127,8 +127,7 @@ class JacobiStep:
         self._plan = plan
         self._keep = keep  # the arrays and ctypes objects the plan points into
         self._failed = c_long(0)
-        self._args = (byref(plan),)
-        self._failed_ref = byref(self._failed)
+        self._plan_ref, self._failed_ref = byref(plan), byref(self._failed)
 
     @classmethod
     def plan(cls, gathers: Sequence, setters: Sequence, steppers: Sequence,
@@ -154,7 +153,7 @@ class JacobiStep:
         return cls(functions[0] if hold_gil else functions[1], plan, keep)
 
     def step(self, t: float, h: float) -> int | tuple[int, str, int]:
-        status = self._function(*self._args, t, h, self._failed_ref)
+        status = self._function(self._plan_ref, t, h, self._failed_ref)
         if status == 0:
             return 0
         phase, index = divmod(self._failed.value, 1000000)
