@@ -13,7 +13,9 @@ the wall time per macro step of
   functions with preallocated ctypes arrays, FMU i's output array being FMU i+1's
   input array, no checks; once through the library's ctypes functions (which release
   the GIL around each call) and once through prototypes that keep it (the way the
-  orchestrator calls them), each in Jacobi and in Gauss-Seidel call order.
+  orchestrator calls them), each in Jacobi and in Gauss-Seidel call order. The
+  orchestrator's Jacobi run makes its calls from C (``orchestrator.native``), so it can
+  take less time than this Python floor.
 
 A run's time per step is its marginal cost: ``(T(n) - T(1)) / (n - 1)``, each T the
 best of ``--repeat`` runs, so the one-off costs (unpacking, loading, instantiating) cancel;
