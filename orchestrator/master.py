@@ -811,16 +811,24 @@ class Master:
                         [p.stepper for p in ports],
                         [p.getter for p in ports if p.getter is not None])
         stages = []
+        # A stage of one component, not in a loop, is a Jacobi step of it alone: gather,
+        # set, step, get. Each such stage in C where it can be (orchestrator.native).
+        native_stages = []
         for group in self.groups:
             if len(group) > 1 or group[0] in self._looped:
                 stepper = partial(self._loop_step, group)
                 self._names[id(stepper)] = (group[0], "fmi2DoStep")
                 stages.append((None, None, stepper, None, group[0]))
+                native_stages.append(None)
             else:
                 p = self._ports[group[0]]
                 stages.append((p.gather, p.setter, p.stepper, p.getter, p.name))
+                native_stages.append(self._native_step([p]) if self.algorithm != "jacobi"
+                                     else None)
         self._gauss_seidel = stages
-        self._native = self._native_step(ports) if self._pool is None else None
+        self._gauss_seidel_native = native_stages
+        self._native = (self._native_step(ports)
+                        if self._pool is None and self.algorithm == "jacobi" else None)
         self._workers: list[tuple] = []
         self._order = {name: i for i, name in enumerate(self._ports)}
         if self._pool is None:
@@ -1294,14 +1302,21 @@ class Master:
 
     def _run_gauss_seidel(self, t0: float, h: float, k0: int, k1: int, observe: list,
                           end: float) -> None:
-        stages = self._gauss_seidel
+        stages = list(zip(self._gauss_seidel, self._gauss_seidel_native, strict=True))
         fill = self._fill_row
         t = self._t_end  # where the last step ended: t0 + k0*h, to an ulp
         stage = None
         try:
             for k in range(k0, k1):
                 dt, t_next = _step(t, t0 + (k + 1) * h, end)
-                for stage in stages:
+                for stage, native in stages:
+                    if native is not None:  # the stage's calls in C (_native_step)
+                        failure = native[0].step(t, dt)
+                        if failure:
+                            status, phase, index = failure
+                            self._fail(*native[1][phase][index], status,
+                                       t_next if phase == "get" else t)
+                        continue
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:
                         gather()

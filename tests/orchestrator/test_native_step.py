@@ -68,28 +68,36 @@ def typed_system(tmp_path, test_fmus):
     return package(tmp_path, test_fmus, comps, links, unit_defs=mm_m)
 
 
-def test_c_step_gives_the_python_loops_bits(tmp_path, test_fmus, plans, monkeypatch):
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_c_step_gives_the_python_loops_bits(tmp_path, test_fmus, plans, monkeypatch,
+                                            algorithm):
     ssp = typed_system(tmp_path, test_fmus)
-    fast = run(ssp, step_size=0.01)
-    assert plans[-1] is not None, "the C step was not used"
+    fast = run(ssp, step_size=0.01, algorithm=algorithm)
+    # Jacobi: one C step of all; Gauss-Seidel: one of each of the 5 components.
+    built = plans[-1:] if algorithm == "jacobi" else plans[-5:]
+    assert None not in built, "the C step was not used"
     python_loop(monkeypatch)
-    slow = run(ssp, step_size=0.01)
+    slow = run(ssp, step_size=0.01, algorithm=algorithm)
     assert fast.dtype.names == slow.dtype.names
     for name in fast.dtype.names:
         np.testing.assert_array_equal(fast[name], slow[name], err_msg=name)
     # Independent expectations: the gathers did convert and transform.
     t = fast["time"]
-    src = 0.7 * t + 3.1 * np.sin(7.0 * t)  # mm; g reads it in m, a step late (Jacobi)
-    np.testing.assert_allclose(fast["g.y"][1:], 1.1e-3 * src[:-1], rtol=1e-13, atol=1e-18)
-    # i integrates 0.1 * g.y + 1/3 (a step late), b.r_in = 3 i.x (a step later).
+    src = 0.7 * t + 3.1 * np.sin(7.0 * t)  # mm; g reads it in m (Jacobi: a step late)
+    late = 1 if algorithm == "jacobi" else 0
+    np.testing.assert_allclose(fast["g.y"][late:], 1.1e-3 * src[:len(t) - late], rtol=1e-13,
+                               atol=1e-18)
+    # i integrates 0.1 * g.y + 1/3, and b.r_in = 3 i.x (Jacobi: each a step later).
     np.testing.assert_allclose(fast["i.x"][-1], 1.0 / 3.0, rtol=2e-2)
-    np.testing.assert_allclose(fast["b.r_out"][2:], 3.0 * fast["i.x"][:-2], rtol=1e-15)
+    np.testing.assert_allclose(fast["b.r_out"][2 * late:], 3.0 * fast["i.x"][:len(t) - 2 * late],
+                               rtol=1e-15)
     assert fast["b.i_out"].tolist() == [7.0] * len(t)  # (0 + 2) + 5
     assert fast["b.b_out"].tolist() == [1.0] * len(t)  # (False xor True) xor False
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("mode", [0, 1])
-def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, mode):
+def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, mode, algorithm):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
              ("i", "Integrator", [IN, ("x", "output")], [])]
@@ -100,7 +108,7 @@ def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, mod
             python_loop(monkeypatch)
         out = tmp_path / f"{loop}.csv"
         with pytest.raises(SimulationError) as err:
-            run(ssp, step_size=0.1, output=out)
+            run(ssp, step_size=0.1, output=out, algorithm=algorithm)
         outcomes.append((str(err.value).split("\nFMU log:")[0], err.value.component,
                          err.value.time, read_csv(out)))
     (c_text, c_comp, c_time, c_rows), (p_text, p_comp, p_time, p_rows) = outcomes
