@@ -1070,15 +1070,22 @@ class Master:
                 dt, t_next = _step(t, t0 + (k + 1) * h, end)
                 failure = step(t, dt)
                 if failure:
-                    status, phase, index = failure
-                    component, function = failed_calls[phase][index]
-                    self._fail(component, function, status, t_next if phase == "get" else t)
+                    self._fail_native(failed_calls, failure, t, t_next)
                 row = fill(t_next)
                 t = t_next
                 for f in observe:
                     f(row)
         finally:
             self._t_end = t
+
+    def _fail_native(self, failed_calls: dict, failure: tuple, t: float,
+                     t_next: float) -> None:
+        """:meth:`_fail` for the call a C step reported (``(status, phase, index)``,
+        :meth:`JacobiStep.step <orchestrator.native.JacobiStep.step>`), named by
+        ``failed_calls`` of :meth:`_native_step`; a getter's failure is at ``t_next``."""
+        status, phase, index = failure
+        component, function = failed_calls[phase][index]
+        self._fail(component, function, status, t_next if phase == "get" else t)
 
     def _run_jacobi(self, t0: float, h: float, k0: int, k1: int, observe: list,
                     end: float) -> None:
@@ -1313,9 +1320,7 @@ class Master:
                     if native is not None:  # the stage's calls in C (_native_step)
                         failure = native[0].step(t, dt)
                         if failure:
-                            status, phase, index = failure
-                            self._fail(*native[1][phase][index], status,
-                                       t_next if phase == "get" else t)
+                            self._fail_native(native[1], failure, t, t_next)
                         continue
                     gather, setter, stepper, getter, name = stage
                     if gather is not None:

@@ -69,16 +69,14 @@ def _functions() -> tuple[Callable, Callable] | None:
     spec = importlib.util.find_spec("orchestrator._jacobi")
     if spec is None or not spec.origin:
         return None
-    library = ctypes.PyDLL(spec.origin)
-    if not hasattr(library, "coop_jacobi_layout") or library.coop_jacobi_layout() != LAYOUT:
+    held = ctypes.PyDLL(spec.origin)
+    if not hasattr(held, "coop_jacobi_layout") or held.coop_jacobi_layout() != LAYOUT:
         return None
-    found = []
-    for loader in (ctypes.PyDLL, ctypes.CDLL):
-        function = loader(spec.origin).coop_jacobi_step
+    functions = (held.coop_jacobi_step, ctypes.CDLL(spec.origin).coop_jacobi_step)
+    for function in functions:
         function.restype = c_int
         function.argtypes = [POINTER(_Plan), c_double, c_double, POINTER(c_long)]
-        found.append(function)
-    return found[0], found[1]
+    return functions
 
 
 def available() -> bool:

@@ -97,7 +97,8 @@ def test_c_step_gives_the_python_loops_bits(tmp_path, test_fmus, plans, monkeypa
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("mode", [0, 1])
-def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, mode, algorithm):
+def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, plans, mode,
+                                           algorithm):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", mode)]),
              ("i", "Integrator", [IN, ("x", "output")], [])]
@@ -109,6 +110,8 @@ def test_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch, mod
         out = tmp_path / f"{loop}.csv"
         with pytest.raises(SimulationError) as err:
             run(ssp, step_size=0.1, output=out, algorithm=algorithm)
+        if loop == "c":  # Jacobi: one C step of all; Gauss-Seidel: one per component
+            assert None not in plans[-(1 if algorithm == "jacobi" else 3):]
         outcomes.append((str(err.value).split("\nFMU log:")[0], err.value.component,
                          err.value.time, read_csv(out)))
     (c_text, c_comp, c_time, c_rows), (p_text, p_comp, p_time, p_rows) = outcomes
@@ -184,7 +187,7 @@ def test_with_a_worker_each_side_steps_in_c_with_the_same_bits(tmp_path, test_fm
 
 @pytest.mark.parametrize("f_in", [0, 1])
 def test_with_a_worker_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, monkeypatch,
-                                                         f_in):
+                                                         plans, f_in):
     comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
              ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 0)]),
              ("i", "Integrator", [IN, ("x", "output")], [])]
@@ -198,6 +201,8 @@ def test_with_a_worker_a_failed_step_reads_the_same_in_c(tmp_path, test_fmus, mo
         with pytest.raises(SimulationError) as err:
             run(ssp, step_size=0.1, output=out, jobs=2 if loop == "c" else 1,
                 placement=placement if loop == "c" else None)
+        if loop == "c":  # the master's side, for either value buffer
+            assert None not in plans[-2:]
         outcomes.append((str(err.value).split("\nFMU log:")[0], err.value.time,
                          read_csv(out)["f.y"].tolist()))
     assert outcomes[0] == outcomes[1]
