@@ -30,6 +30,7 @@ reference implementations the tests compare against and the benchmark's baseline
 from __future__ import annotations
 
 import math
+import os
 from typing import NamedTuple
 
 import numpy as np
@@ -288,6 +289,10 @@ def _pose_at(q, offset: float) -> np.ndarray:
 def _rows_at(q, offset: float) -> tuple[float, ...]:
     """The top three rows of :func:`_pose_at` as 12 plain floats (row-major)."""
     q1, q2, q3, q4, q5, q6 = _q6(q)
+    if _C is not None:
+        rows = _C.rows_at(q1, q2, q3, q4, q5, q6, offset)
+        if rows is not None:
+            return rows
     xx, xy, xz, yx, yy, yz, zx, zy, zz, wx, wy, wz = _fk_core(q1, q2, q3, q4, q5, q6)[:12]
     return (xx, yx, zx, wx + offset * zx,
             xy, yy, zy, wy + offset * zy,
@@ -588,6 +593,10 @@ def joint_rates(q, twist) -> tuple[list[float], float]:
     """
     q1, q2, q3, q4, q5, q6 = _q6(q)
     vx, vy, vz, ox, oy, oz = _q6(twist, "twist")
+    if _C is not None:
+        done = _C.joint_rates(q1, q2, q3, q4, q5, q6, vx, vy, vz, ox, oy, oz)
+        if done is not None:
+            return done
     core = _fk_core(q1, q2, q3, q4, q5, q6)
     zx, zy, zz, wx, wy, wz, c1, s1, c2, s2 = core[6:16]
     x3x, x3y, x3z, y3x, y3y, z3x, z3y, z3z, c4, s4, s5, c5 = core[16:]
@@ -960,6 +969,17 @@ def _wrapped_gap2(values, near, start: int) -> float:
 
 
 def _nearest(pose, near, limits) -> list[float]:
+    """The solution of a validated pose nearest to ``near`` (see :func:`ik`): that of
+    the compiled module when it answers, else :func:`_nearest_py`."""
+    if _C is not None:
+        lower, upper = (None, None) if limits is None else _limit_lists(limits)
+        best = _C.nearest(pose, near, lower, upper)
+        if best is not None:
+            return best
+    return _nearest_py(pose, near, limits)
+
+
+def _nearest_py(pose, near, limits) -> list[float]:
     """The solution of a validated pose nearest to ``near`` (see :func:`ik`).
 
     Branch and bound over the solutions of :func:`_solutions_of`, with the same result:
@@ -1142,3 +1162,44 @@ def ik_all_numpy(T) -> list[np.ndarray]:
             t6f = t6 - np.pi if t6 > 0 else t6 + np.pi
             sols.append(np.array([t1_s, t2, t3, t4f, -t5, t6f]))
     return sols
+
+
+# --------------------------------------------------------------------------------------------
+# The compiled per-step kernels (robotics/_irb2000.c)
+# --------------------------------------------------------------------------------------------
+
+#: The version of ``robotics/_irb2000.c`` this module was written for.
+_C_VERSION = 1
+
+
+def _compiled():
+    """``robotics._irb2000`` configured with this module's constants, or None.
+
+    The module makes :func:`_rows_at`, :func:`joint_rates` and :func:`_nearest` (so
+    :func:`fk_rows`, :func:`ik_rows`, :func:`ik` and the controllers' chain) with the same
+    floating-point operations in the same order, so it returns the same bits as the Python
+    code below them, which stays the reference and answers whatever the module hands back
+    (an input that is not finite, an unreachable pose). None when the module is not built
+    (an install without a C compiler), was built from another version of the source, or
+    the environment sets ``ROBOTICS_PURE_PYTHON=1`` (tests compare both that way).
+    """
+    if os.environ.get("ROBOTICS_PURE_PYTHON", "") not in ("", "0"):
+        return None
+    try:
+        from robotics import _irb2000
+    except ImportError:
+        return None
+    if getattr(_irb2000, "VERSION", None) != _C_VERSION:
+        return None
+    _irb2000.configure({
+        "A2": _A2, "A3": _A3, "D1": _D1, "D4": _D4, "TOOL_ROT": _TOOL_ROT,
+        "WCP_TO_TCP": WCP_TO_TCP, "A2_SQ": _A2_SQ, "L3": _L3, "L3_SQ": _L3_SQ,
+        "TWO_A2_L3": _TWO_A2_L3, "BETA3": _BETA3, "HALF_PI": _HALF_PI, "PI": _PI,
+        "TWO_PI": _TWO_PI, "CT": _CT, "ST": _ST, "ARM_SINGULAR_TOL": ARM_SINGULAR_TOL,
+        "WRIST_SINGULAR_TOL": WRIST_SINGULAR_TOL, "LIMIT_SLACK": _LIMIT_SLACK,
+        "SIGMA_MIN_SHIFT": _SIGMA_MIN_SHIFT,
+    }, math.hypot)
+    return _irb2000
+
+
+_C = _compiled()

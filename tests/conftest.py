@@ -36,3 +36,19 @@ def pytest_unconfigure(config):
         from orchestrator.process import exit_process
 
         exit_process(int(_SESSION[-1].exitstatus))
+
+
+@pytest.fixture(params=["compiled", "python"])
+def irb2000_kernels(request, monkeypatch):
+    """Run a test with the compiled IRB 2000 kernels (robotics/_irb2000.c) and with the
+    Python code they replace: the modules that use it as ``autouse`` check both against
+    their independent expectations (the compiled run is skipped without the module, which
+    tests/test_irb2000_compiled.py reports as a broken install)."""
+    from robotics import irb2000
+
+    if request.param == "python":
+        monkeypatch.setattr(irb2000, "_C", None)
+    elif irb2000._C is None:
+        pytest.skip("robotics._irb2000 is not built")
+    return request.param
+

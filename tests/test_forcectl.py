@@ -27,6 +27,8 @@ from robotics.forcectl import (
 E = np.array([2.0, -1.0, 0.5, 0.2, -0.1, 0.05])  # N and N.m
 ALL = np.ones(6, dtype=bool)
 
+pytestmark = pytest.mark.usefixtures("irb2000_kernels")  # both kernels, see conftest
+
 
 def run_pi(gains, errors, h):
     """X_mod after each step of a sequence of held errors, and the final integrator."""

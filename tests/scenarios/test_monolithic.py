@@ -196,3 +196,35 @@ def test_the_c_step_gives_the_python_loops_bits(ssp_package, name, monkeypatch):
     assert fast.dtype.names == slow.dtype.names and len(fast) == 301
     for column in fast.dtype.names:
         np.testing.assert_array_equal(fast[column], slow[column], err_msg=column)
+
+
+@pytest.mark.parametrize("name", EQUALITY_RUNS)
+def test_the_compiled_kinematics_give_the_python_bits(ssp_package, name, monkeypatch):
+    """The FMUs of a run (in this process they share its ``robotics``) call the compiled
+    IRB 2000 kinematics (robotics/_irb2000.c), and the run gives the bits of the same run
+    with the Python code."""
+    from robotics import irb2000
+
+    if irb2000._C is None:
+        pytest.skip("robotics._irb2000 is not built (tests/test_irb2000_compiled.py fails)")
+    calls: dict[str, int] = {}
+    real = irb2000._C
+
+    class Counting:
+        def __getattr__(self, attr):
+            function = getattr(real, attr)
+
+            def counted(*args):
+                calls[attr] = calls.get(attr, 0) + 1
+                return function(*args)
+            return counted
+    monkeypatch.setattr(irb2000, "_C", Counting())
+    fast = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
+    assert calls.get("rows_at", 0) > 300, calls  # the IRB2000 FMU's forward kinematics
+    if not name.startswith("position"):  # the controller's IK and joint rates
+        assert calls.get("nearest", 0) > 0 and calls.get("joint_rates", 0) > 0, calls
+    monkeypatch.setattr(irb2000, "_C", None)
+    slow = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
+    assert fast.dtype.names == slow.dtype.names and len(fast) == 301
+    for column in fast.dtype.names:
+        np.testing.assert_array_equal(fast[column], slow[column], err_msg=column)

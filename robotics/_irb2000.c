@@ -1,0 +1,511 @@
+/*
+ * The per-step IRB 2000 kinematics of robotics/irb2000.py in C: forward kinematics rows
+ * (_rows_at), joint rates by the spherical-wrist structure (joint_rates) and the IK
+ * solution nearest to a configuration (_nearest, with _arm_solutions, _wrist_solutions,
+ * _residual_t6 and _fit). Each function makes the Python function's floating-point
+ * operations in the Python function's order, so that it returns the same bits:
+ *
+ *  - compiled with -ffp-contract=off (no fused multiply-add) and -fno-builtin (cos and
+ *    sin of one angle are not merged into one sincos call);
+ *  - cos, sin, atan2, acos and sqrt are the C library's, which Python's math module calls;
+ *    math.hypot is Python's own algorithm, so it is called through Python;
+ *  - round() is nearbyint (both round half to even), and an integer-valued result that
+ *    is -0.0 is made +0.0, as Python's int 0 would be.
+ *
+ * Anything the Python function would treat otherwise (an input that is not finite, a
+ * sequence of another length, an unreachable pose, a pose whose every solution violates
+ * the limits) makes the function return None, and robotics/irb2000.py runs its Python
+ * code, which raises or answers as it always did. The constants come from irb2000.py
+ * (configure), so that they are written once.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+#define VERSION 1
+
+static double A2, A3, D1, D4, TOOL_ROT, WCP_TO_TCP, A2_SQ, L3, L3_SQ, TWO_A2_L3, BETA3;
+static double HALF_PI, PI_, TWO_PI, CT, ST, ARM_TOL, WRIST_TOL, LIMIT_SLACK, SIGMA_SHIFT;
+static PyObject *py_hypot; /* math.hypot */
+static int configured;
+
+/* Python's round(x) of a float, as a float: half to even, and 0 for -0. */
+static inline double round_even(double x)
+{
+    return nearbyint(x) + 0.0;
+}
+
+/* Python's math.hypot(x, y); sets *ok = 0 on a Python error. */
+static double hypot_py(double x, double y, int *ok)
+{
+    PyObject *args[2], *r;
+    double v;
+    args[0] = PyFloat_FromDouble(x);
+    args[1] = PyFloat_FromDouble(y);
+    r = (args[0] && args[1]) ? PyObject_Vectorcall(py_hypot, args, 2, NULL) : NULL;
+    Py_XDECREF(args[0]);
+    Py_XDECREF(args[1]);
+    if (r == NULL) {
+        *ok = 0;
+        return 0.0;
+    }
+    v = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return v;
+}
+
+/* _fk_core of irb2000.py: out[0..27] in the order of its tuple. */
+static void fk_core(const double q[6], double out[28])
+{
+    double c1 = cos(q[0]), s1 = sin(q[0]);
+    double c2 = cos(q[1]), s2 = sin(q[1]);
+    double c3 = cos(q[2]), s3 = sin(q[2]);
+    double c4 = cos(q[3]), s4 = sin(q[3]);
+    double c5 = cos(q[4]), s5 = sin(q[4]);
+    double c6t = cos(q[5] + TOOL_ROT), s6t = sin(q[5] + TOOL_ROT);
+    double w11 = c4 * c5 * c6t - s4 * s6t;
+    double w21 = s4 * c5 * c6t + c4 * s6t;
+    double w31 = s5 * c6t;
+    double w12 = -c4 * c5 * s6t - s4 * c6t;
+    double w22 = -s4 * c5 * s6t + c4 * c6t;
+    double w32 = -s5 * s6t;
+    double w13 = -c4 * s5;
+    double w23 = -s4 * s5;
+    double w33 = c5;
+    double x3x = c1 * s3, x3y = s1 * s3, x3z = c3;
+    double y3x = s1, y3y = -c1;
+    double z3x = c1 * c3, z3y = s1 * c3, z3z = -s3;
+    double u = A2 * s2 + A3 * s3 + D4 * c3;
+    out[0] = x3x * w11 + y3x * w21 + z3x * w31;
+    out[1] = x3y * w11 + y3y * w21 + z3y * w31;
+    out[2] = x3z * w11 + z3z * w31;
+    out[3] = x3x * w12 + y3x * w22 + z3x * w32;
+    out[4] = x3y * w12 + y3y * w22 + z3y * w32;
+    out[5] = x3z * w12 + z3z * w32;
+    out[6] = x3x * w13 + y3x * w23 + z3x * w33;
+    out[7] = x3y * w13 + y3y * w23 + z3y * w33;
+    out[8] = x3z * w13 + z3z * w33;
+    out[9] = c1 * u;
+    out[10] = s1 * u;
+    out[11] = D1 + A2 * c2 + A3 * c3 - D4 * s3;
+    out[12] = c1; out[13] = s1; out[14] = c2; out[15] = s2;
+    out[16] = x3x; out[17] = x3y; out[18] = x3z; out[19] = y3x; out[20] = y3y;
+    out[21] = z3x; out[22] = z3y; out[23] = z3z;
+    out[24] = c4; out[25] = s4; out[26] = s5; out[27] = c5;
+}
+
+/* n doubles from the arguments; 0 (no exception) when one is not a finite number. */
+static int finite_args(PyObject *const *args, Py_ssize_t n, double *out)
+{
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyFloat_CheckExact(args[i])) /* a float subclass, an int ...: Python's code */
+            return 0;
+        out[i] = PyFloat_AS_DOUBLE(args[i]);
+        if (!isfinite(out[i]))
+            return 0;
+    }
+    return 1;
+}
+
+/* Exactly n finite floats from a list or tuple; 0 (no exception) otherwise. */
+static int finite_seq(PyObject *seq, Py_ssize_t n, double *out)
+{
+    if (!(PyList_CheckExact(seq) || PyTuple_CheckExact(seq)) || PySequence_Fast_GET_SIZE(seq) != n)
+        return 0;
+    return finite_args(PySequence_Fast_ITEMS(seq), n, out);
+}
+
+static PyObject *float_tuple(const double *v, Py_ssize_t n)
+{
+    PyObject *t = PyTuple_New(n);
+    if (t == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *f = PyFloat_FromDouble(v[i]);
+        if (f == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, f);
+    }
+    return t;
+}
+
+static PyObject *float_list(const double *v, Py_ssize_t n)
+{
+    PyObject *t = PyList_New(n);
+    if (t == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *f = PyFloat_FromDouble(v[i]);
+        if (f == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyList_SET_ITEM(t, i, f);
+    }
+    return t;
+}
+
+static int check_configured(void)
+{
+    if (!configured)
+        PyErr_SetString(PyExc_RuntimeError, "robotics._irb2000: configure() not called");
+    return configured;
+}
+
+/* rows_at(q1, ..., q6, offset): _rows_at's 12 floats, or None. */
+static PyObject *rows_at(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double a[7], c[28];
+    if (!check_configured())
+        return NULL;
+    if (nargs != 7 || !finite_args(args, 7, a))
+        Py_RETURN_NONE;
+    fk_core(a, c);
+    double off = a[6];
+    double rows[12] = {c[0], c[3], c[6], c[9] + off * c[6],
+                       c[1], c[4], c[7], c[10] + off * c[7],
+                       c[2], c[5], c[8], c[11] + off * c[8]};
+    return float_tuple(rows, 12);
+}
+
+/* _solve3: x of [c1 c2 c3] x = b and ||inverse||_F (inf when singular). */
+static double solve3(const double c1[3], const double c2[3], const double c3[3],
+                     const double b[3], double x[3])
+{
+    double ax = c1[0], ay = c1[1], az = c1[2];
+    double bx = c2[0], by = c2[1], bz = c2[2];
+    double cx = c3[0], cy = c3[1], cz = c3[2];
+    double p1 = by * cz - bz * cy, p2 = bz * cx - bx * cz, p3 = bx * cy - by * cx;
+    double q1 = cy * az - cz * ay, q2 = cz * ax - cx * az, q3 = cx * ay - cy * ax;
+    double s1 = ay * bz - az * by, s2 = az * bx - ax * bz, s3 = ax * by - ay * bx;
+    double det = ax * p1 + ay * p2 + az * p3;
+    if (det == 0.0 || !isfinite(det)) {
+        x[0] = x[1] = x[2] = NAN;
+        return INFINITY;
+    }
+    double u = b[0], v = b[1], w = b[2];
+    x[0] = (p1 * u + p2 * v + p3 * w) / det;
+    x[1] = (q1 * u + q2 * v + q3 * w) / det;
+    x[2] = (s1 * u + s2 * v + s3 * w) / det;
+    double norm2 = (p1 * p1 + p2 * p2 + p3 * p3) + (q1 * q1 + q2 * q2 + q3 * q3) +
+                   (s1 * s1 + s2 * s2 + s3 * s3);
+    return sqrt(norm2) / fabs(det);
+}
+
+/* joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): ([qd1, ..., qd6], sigma_lower) or None. */
+static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double a[12], c[28];
+    if (!check_configured())
+        return NULL;
+    if (nargs != 12 || !finite_args(args, 12, a))
+        Py_RETURN_NONE;
+    fk_core(a, c);
+    double vx = a[6], vy = a[7], vz = a[8], ox = a[9], oy = a[10], oz = a[11];
+    double zx = c[6], zy = c[7], zz = c[8], wx = c[9], wy = c[10], wz = c[11];
+    double c1 = c[12], s1 = c[13], c2 = c[14], s2 = c[15];
+    double x3x = c[16], x3y = c[17], x3z = c[18], y3x = c[19], y3y = c[20];
+    double z3x = c[21], z3y = c[22], z3z = c[23], c4 = c[24], s4 = c[25], s5 = c[26];
+    double c5 = c[27];
+    double a1x = -s1, a1y = c1;
+    double ex = A2 * c1 * s2, ey = A2 * s1 * s2, ez = A2 * c2;
+    double dx = wx - ex, dy = wy - ey, dz = wz - D1 - ez;
+    double j1[3] = {-wy, wx, 0.0};
+    double j2[3] = {a1y * ez, -a1x * ez, a1x * ey - a1y * ex};
+    double j3[3] = {a1y * dz, -a1x * dz, a1x * dy - a1y * dx};
+    double rx = WCP_TO_TCP * zx, ry = WCP_TO_TCP * zy, rz = WCP_TO_TCP * zz;
+    double v_wcp[3] = {vx - (oy * rz - oz * ry), vy - (oz * rx - ox * rz),
+                       vz - (ox * ry - oy * rx)};
+    double out[6];
+    double an = solve3(j1, j2, j3, v_wcp, out);
+    double z3[3] = {z3x, z3y, z3z};
+    double z4[3] = {s4 * x3x - c4 * y3x, s4 * x3y - c4 * y3y, s4 * x3z};
+    double z5[3] = {-c4 * s5 * x3x - s4 * s5 * y3x + c5 * z3x,
+                    -c4 * s5 * x3y - s4 * s5 * y3y + c5 * z3y, -c4 * s5 * x3z + c5 * z3z};
+    double w_wrist[3] = {ox - out[2] * a1x, oy - out[2] * a1y, oz - out[0]};
+    double bn = solve3(z3, z4, z5, w_wrist, out + 3);
+    double bound = SIGMA_SHIFT * (1.0 - 1e-9) / sqrt(an * an + bn * bn + 2.0 * an * an * bn * bn);
+    PyObject *rates = float_list(out, 6);
+    if (rates == NULL)
+        return NULL;
+    PyObject *b = PyFloat_FromDouble(bound);
+    if (b == NULL) {
+        Py_DECREF(rates);
+        return NULL;
+    }
+    PyObject *r = PyTuple_Pack(2, rates, b);
+    Py_DECREF(rates);
+    Py_DECREF(b);
+    return r;
+}
+
+/* _arm_solutions: up to 4 (t1, t2, t3) in arm[][3]; the count, or 0 when unreachable. */
+static int arm_solutions(double px, double py, double pz, double r13, double r23, double r33,
+                         double arm[4][3], int *ok)
+{
+    double wx = px - WCP_TO_TCP * r13, wy = py - WCP_TO_TCP * r23, wz = pz - WCP_TO_TCP * r33;
+    double r = hypot_py(wx, wy, ok);
+    double t1 = r < ARM_TOL ? 0.0 : atan2(wy, wx);
+    double c1 = cos(t1), s1 = sin(t1);
+    double u = c1 * wx + s1 * wy;
+    double v = D1 - wz;
+    double dist2 = u * u + v * v;
+    double cg = (dist2 - A2_SQ - L3_SQ) / TWO_A2_L3;
+    if (cg > 1.0 + 1e-12 || cg < -1.0 - 1e-12)
+        return 0;
+    cg = cg > -1.0 ? cg : -1.0; /* min(1.0, max(-1.0, cg)) */
+    cg = cg < 1.0 ? cg : 1.0;
+    double g0 = acos(cg);
+    double e = A2 + L3 * cg;
+    double g[2] = {g0, -g0};
+    double k[2] = {atan2(L3 * sin(g0), e), 0.0};
+    int n_elbows = 1;
+    if (g0 > 0.0) {
+        k[1] = atan2(L3 * sin(-g0), e);
+        n_elbows = 2;
+    }
+    double shoulder[2] = {t1, t1 <= 0.0 ? t1 + PI_ : t1 - PI_};
+    double base[2] = {atan2(v, u), atan2(v, -u)};
+    int n = 0;
+    for (int s = 0; s < 2; s++)
+        for (int j = 0; j < n_elbows; j++) {
+            double phi2 = base[s] - k[j];
+            arm[n][0] = shoulder[s];
+            arm[n][1] = phi2 + HALF_PI;
+            arm[n][2] = phi2 + g[j] - BETA3 + HALF_PI;
+            n++;
+        }
+    return n;
+}
+
+static double residual_t6(double m11, double m21, double m31, double t4, double t5)
+{
+    double c4 = cos(t4), s4 = sin(t4), c5 = cos(t5), s5 = sin(t5);
+    double a00 = c4 * m11 + s4 * m21;
+    double a10 = -s4 * m11 + c4 * m21;
+    return atan2(a10, c5 * a00 + s5 * m31);
+}
+
+/* _wrist_solutions with near45 = (n4, n6): up to 2 (t4, t5, t6); the count. */
+static int wrist_solutions(double t1, double t3, const double *rot, double n4, double n6,
+                           double wrist[2][3], int *ok)
+{
+    double r11 = rot[0], r12 = rot[1], r13 = rot[2], r21 = rot[3], r22 = rot[4];
+    double r23 = rot[5], r31 = rot[6], r32 = rot[7], r33 = rot[8];
+    double c1 = cos(t1), s1 = sin(t1), c3 = cos(t3), s3 = sin(t3);
+    double ax = c1 * s3, ay = s1 * s3, az = c3;
+    double bx = s1, by = -c1, bz = 0.0;
+    double cx = c1 * c3, cy = s1 * c3, cz = -s3;
+    double m11 = CT * (ax * r11 + ay * r21 + az * r31) - ST * (ax * r12 + ay * r22 + az * r32);
+    double m21 = CT * (bx * r11 + by * r21 + bz * r31) - ST * (bx * r12 + by * r22 + bz * r32);
+    double m31 = CT * (cx * r11 + cy * r21 + cz * r31) - ST * (cx * r12 + cy * r22 + cz * r32);
+    double m13 = ax * r13 + ay * r23 + az * r33;
+    double m23 = bx * r13 + by * r23 + bz * r33;
+    double m33 = cx * r13 + cy * r23 + cz * r33;
+    double s5a = hypot_py(m13, m23, ok);
+    double t5 = atan2(s5a, m33);
+    if (s5a < WRIST_TOL) {
+        double total, sign;
+        if (m33 > 0.0) {
+            total = atan2(m21, m11);
+            sign = 1.0;
+        } else {
+            total = atan2(-m21, -m11);
+            sign = -1.0;
+        }
+        double target = n4 + sign * n6;
+        total += TWO_PI * round_even((target - total) / TWO_PI);
+        double t4 = n4 + 0.5 * (total - target);
+        wrist[0][0] = t4;
+        wrist[0][1] = t5;
+        wrist[0][2] = residual_t6(m11, m21, m31, t4, t5);
+        return 1;
+    }
+    double t4 = atan2(-m23, -m13);
+    double t6 = residual_t6(m11, m21, m31, t4, t5);
+    wrist[0][0] = t4;
+    wrist[0][1] = t5;
+    wrist[0][2] = t6;
+    wrist[1][0] = t4 > 0.0 ? t4 - PI_ : t4 + PI_;
+    wrist[1][1] = -t5;
+    wrist[1][2] = t6 > 0.0 ? t6 - PI_ : t6 + PI_;
+    return 2;
+}
+
+/* _fit: value + 2 pi k nearest to near within [lo, hi]; 0 when no k fits. */
+static int fit(double value, double near, double lo, double hi, double *out)
+{
+    double v = value + TWO_PI * round_even((near - value) / TWO_PI);
+    if (lo <= v && v <= hi) {
+        *out = v;
+        return 1;
+    }
+    double kmin = ceil((lo - LIMIT_SLACK - value) / TWO_PI) + 0.0;
+    double kmax = floor((hi + LIMIT_SLACK - value) / TWO_PI) + 0.0;
+    if (kmin > kmax)
+        return 0;
+    double k = round_even((near - value) / TWO_PI);
+    k = k > kmin ? k : kmin; /* min(kmax, max(kmin, k)) */
+    k = k < kmax ? k : kmax;
+    double x = value + TWO_PI * k;
+    x = x > lo ? x : lo; /* min(hi, max(lo, x)) */
+    *out = x < hi ? x : hi;
+    return 1;
+}
+
+/* nearest(pose, near, lower, upper): _nearest's solution as a list, or None when Python's
+ * code has to answer (see the top of the file). pose: the 12 floats of a validated pose
+ * (rotation row-major, then position); lower, upper: 6 floats each, or both None. */
+static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double pose[12], n[6], lo[6], hi[6];
+    int limited, ok = 1;
+    if (!check_configured())
+        return NULL;
+    if (nargs != 4 || !finite_seq(args[0], 12, pose) || !finite_seq(args[1], 6, n))
+        Py_RETURN_NONE;
+    limited = args[2] != Py_None;
+    if (limited != (args[3] != Py_None))
+        Py_RETURN_NONE;
+    if (limited && (!finite_seq(args[2], 6, lo) || !finite_seq(args[3], 6, hi)))
+        Py_RETURN_NONE;
+    const double *rot = pose;
+    double arm[4][3];
+    int n_arm = arm_solutions(pose[9], pose[10], pose[11], pose[2], pose[5], pose[8], arm, &ok);
+    if (!ok)
+        return NULL;
+    if (n_arm == 0)
+        Py_RETURN_NONE;
+    /* order: (gap2, a, w1, w2, w3) sorted by gap2, then a (the list sort of tuples). */
+    double gap[4], w[4][3];
+    int order[4];
+    for (int a = 0; a < n_arm; a++) {
+        double d1, d2, d3;
+        w[a][0] = arm[a][0] + TWO_PI * round_even((n[0] - arm[a][0]) / TWO_PI);
+        w[a][1] = arm[a][1] + TWO_PI * round_even((n[1] - arm[a][1]) / TWO_PI);
+        w[a][2] = arm[a][2] + TWO_PI * round_even((n[2] - arm[a][2]) / TWO_PI);
+        d1 = w[a][0] - n[0];
+        d2 = w[a][1] - n[1];
+        d3 = w[a][2] - n[2];
+        gap[a] = d1 * d1 + d2 * d2 + d3 * d3;
+        int j = a;
+        while (j > 0 && gap[order[j - 1]] > gap[a]) { /* stable: ties keep a's order */
+            order[j] = order[j - 1];
+            j--;
+        }
+        order[j] = a;
+    }
+    int found = 0, best_a = 0, best_w = 0;
+    double best[6], best_d = 0.0, best_gap = INFINITY;
+    for (int i = 0; i < n_arm; i++) {
+        int a = order[i];
+        double gap2 = gap[a];
+        if (sqrt(gap2) - 1e-6 > best_gap)
+            break;
+        double wrist[2][3];
+        int n_wrist = wrist_solutions(arm[a][0], arm[a][2], rot, n[3], n[5], wrist, &ok);
+        if (!ok)
+            return NULL;
+        for (int k = 0; k < n_wrist; k++) {
+            double fitted[6] = {w[a][0], w[a][1], w[a][2], 0.0, 0.0, 0.0};
+            for (int j = 0; j < 3; j++)
+                fitted[3 + j] = wrist[k][j] + TWO_PI * round_even((n[3 + j] - wrist[k][j]) / TWO_PI);
+            double d4 = fitted[3] - n[3], d5 = fitted[4] - n[4], d6 = fitted[5] - n[5];
+            double d = gap2 + d4 * d4 + d5 * d5 + d6 * d6;
+            if (sqrt(d) - 1e-6 > best_gap)
+                continue;
+            if (limited) {
+                int inside = 1;
+                for (int j = 0; j < 6; j++)
+                    inside = inside && lo[j] <= fitted[j] && fitted[j] <= hi[j];
+                if (!inside) {
+                    double sol[6] = {arm[a][0], arm[a][1], arm[a][2],
+                                     wrist[k][0], wrist[k][1], wrist[k][2]};
+                    int missing = 0;
+                    for (int j = 0; j < 6; j++)
+                        if (!(lo[j] <= fitted[j] && fitted[j] <= hi[j]) &&
+                            !fit(sol[j], n[j], lo[j], hi[j], &fitted[j]))
+                            missing = 1;
+                    if (missing)
+                        continue;
+                    d = 0.0; /* sum((x - y) * (x - y) ...), left to right */
+                    for (int j = 0; j < 6; j++)
+                        d += (fitted[j] - n[j]) * (fitted[j] - n[j]);
+                }
+            }
+            if (!found || d < best_d || (d == best_d && (a < best_a || (a == best_a && k < best_w)))) {
+                found = 1;
+                memcpy(best, fitted, sizeof best);
+                best_d = d;
+                best_a = a;
+                best_w = k;
+                best_gap = sqrt(d);
+            }
+        }
+    }
+    if (!found)
+        Py_RETURN_NONE;
+    return float_list(best, 6);
+}
+
+static int get_constant(PyObject *dict, const char *name, double *out)
+{
+    PyObject *v = PyDict_GetItemString(dict, name); /* borrowed */
+    if (v == NULL) {
+        PyErr_Format(PyExc_KeyError, "robotics._irb2000.configure: constant %s missing", name);
+        return 0;
+    }
+    *out = PyFloat_AsDouble(v);
+    return !PyErr_Occurred();
+}
+
+/* configure(constants, hypot): the constants of irb2000.py by name, and math.hypot. */
+static PyObject *configure(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *names[] = {"A2", "A3", "D1", "D4", "TOOL_ROT", "WCP_TO_TCP", "A2_SQ",
+                                  "L3", "L3_SQ", "TWO_A2_L3", "BETA3", "HALF_PI", "PI",
+                                  "TWO_PI", "CT", "ST", "ARM_SINGULAR_TOL",
+                                  "WRIST_SINGULAR_TOL", "LIMIT_SLACK", "SIGMA_MIN_SHIFT"};
+    double *slots[] = {&A2, &A3, &D1, &D4, &TOOL_ROT, &WCP_TO_TCP, &A2_SQ, &L3, &L3_SQ,
+                       &TWO_A2_L3, &BETA3, &HALF_PI, &PI_, &TWO_PI, &CT, &ST, &ARM_TOL,
+                       &WRIST_TOL, &LIMIT_SLACK, &SIGMA_SHIFT};
+    if (nargs != 2 || !PyDict_Check(args[0]) || !PyCallable_Check(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "configure(constants: dict, hypot)");
+        return NULL;
+    }
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!get_constant(args[0], names[i], slots[i]))
+            return NULL;
+    Py_XSETREF(py_hypot, Py_NewRef(args[1]));
+    configured = 1;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"configure", (PyCFunction)(void (*)(void))configure, METH_FASTCALL,
+     "configure(constants, hypot): the constants of robotics.irb2000 and math.hypot."},
+    {"rows_at", (PyCFunction)(void (*)(void))rows_at, METH_FASTCALL,
+     "rows_at(q1, ..., q6, offset): robotics.irb2000._rows_at, or None."},
+    {"joint_rates", (PyCFunction)(void (*)(void))joint_rates, METH_FASTCALL,
+     "joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): robotics.irb2000.joint_rates, or None."},
+    {"nearest", (PyCFunction)(void (*)(void))nearest, METH_FASTCALL,
+     "nearest(pose, near, lower, upper): robotics.irb2000._nearest, or None."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_irb2000",
+    "The per-step IRB 2000 kinematics of robotics.irb2000 in C (the same bits).", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__irb2000(void)
+{
+    PyObject *m = PyModule_Create(&module);
+    if (m != NULL && PyModule_AddIntConstant(m, "VERSION", VERSION) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
