@@ -194,16 +194,13 @@ static double solve3(const double c1[3], const double c2[3], const double c3[3],
     return sqrt(norm2) / fabs(det);
 }
 
-/* joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): ([qd1, ..., qd6], sigma_lower) or None. */
-static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+/* joint_rates of irb2000.py: out[6] and the lower bound of sigma_min. */
+static double joint_rates_core(const double q[6], const double twist[6], double out[6])
 {
-    double a[12], c[28];
-    if (!check_configured())
-        return NULL;
-    if (nargs != 12 || !finite_args(args, 12, a))
-        Py_RETURN_NONE;
-    fk_core(a, c);
-    double vx = a[6], vy = a[7], vz = a[8], ox = a[9], oy = a[10], oz = a[11];
+    double c[28];
+    fk_core(q, c);
+    double vx = twist[0], vy = twist[1], vz = twist[2], ox = twist[3], oy = twist[4];
+    double oz = twist[5];
     double zx = c[6], zy = c[7], zz = c[8], wx = c[9], wy = c[10], wz = c[11];
     double c1 = c[12], s1 = c[13], c2 = c[14], s2 = c[15];
     double x3x = c[16], x3y = c[17], x3z = c[18], y3x = c[19], y3y = c[20];
@@ -218,7 +215,6 @@ static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t n
     double rx = WCP_TO_TCP * zx, ry = WCP_TO_TCP * zy, rz = WCP_TO_TCP * zz;
     double v_wcp[3] = {vx - (oy * rz - oz * ry), vy - (oz * rx - ox * rz),
                        vz - (ox * ry - oy * rx)};
-    double out[6];
     double an = solve3(j1, j2, j3, v_wcp, out);
     double z3[3] = {z3x, z3y, z3z};
     double z4[3] = {s4 * x3x - c4 * y3x, s4 * x3y - c4 * y3y, s4 * x3z};
@@ -226,19 +222,30 @@ static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t n
                     -c4 * s5 * x3y - s4 * s5 * y3y + c5 * z3y, -c4 * s5 * x3z + c5 * z3z};
     double w_wrist[3] = {ox - out[2] * a1x, oy - out[2] * a1y, oz - out[0]};
     double bn = solve3(z3, z4, z5, w_wrist, out + 3);
-    double bound = SIGMA_SHIFT * (1.0 - 1e-9) / sqrt(an * an + bn * bn + 2.0 * an * an * bn * bn);
-    PyObject *rates = float_list(out, 6);
-    if (rates == NULL)
-        return NULL;
-    PyObject *b = PyFloat_FromDouble(bound);
-    if (b == NULL) {
-        Py_DECREF(rates);
-        return NULL;
-    }
-    PyObject *r = PyTuple_Pack(2, rates, b);
-    Py_DECREF(rates);
-    Py_DECREF(b);
+    return SIGMA_SHIFT * (1.0 - 1e-9) / sqrt(an * an + bn * bn + 2.0 * an * an * bn * bn);
+}
+
+/* (list of 6 floats, float) */
+static PyObject *list_and_float(const double *v, double x)
+{
+    PyObject *list = float_list(v, 6), *f = NULL, *r = NULL;
+    if (list != NULL && (f = PyFloat_FromDouble(x)) != NULL)
+        r = PyTuple_Pack(2, list, f);
+    Py_XDECREF(list);
+    Py_XDECREF(f);
     return r;
+}
+
+/* joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): ([qd1, ..., qd6], sigma_lower) or None. */
+static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double a[12], out[6];
+    if (!check_configured())
+        return NULL;
+    if (nargs != 12 || !finite_args(args, 12, a))
+        Py_RETURN_NONE;
+    double bound = joint_rates_core(a, a + 6, out);
+    return list_and_float(out, bound);
 }
 
 /* _arm_solutions: up to 4 (t1, t2, t3) in arm[][3]; the count, or 0 when unreachable. */
@@ -355,29 +362,20 @@ static int fit(double value, double near, double lo, double hi, double *out)
     return 1;
 }
 
-/* nearest(pose, near, lower, upper): _nearest's solution as a list, or None when Python's
- * code has to answer (see the top of the file). pose: the 12 floats of a validated pose
- * (rotation row-major, then position); lower, upper: 6 floats each, or both None. */
-static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+/* _nearest of a validated pose (rotation row-major, then position) and near: 1 with the
+ * solution in best, 0 when Python's code has to answer, -1 on a Python error. lo and hi
+ * are NULL without limits. */
+static int nearest_core(const double pose[12], const double n[6], const double *lo,
+                        const double *hi, double best[6])
 {
-    double pose[12], n[6], lo[6], hi[6];
-    int limited, ok = 1;
-    if (!check_configured())
-        return NULL;
-    if (nargs != 4 || !finite_seq(args[0], 12, pose) || !finite_seq(args[1], 6, n))
-        Py_RETURN_NONE;
-    limited = args[2] != Py_None;
-    if (limited != (args[3] != Py_None))
-        Py_RETURN_NONE;
-    if (limited && (!finite_seq(args[2], 6, lo) || !finite_seq(args[3], 6, hi)))
-        Py_RETURN_NONE;
+    int ok = 1;
     const double *rot = pose;
     double arm[4][3];
     int n_arm = arm_solutions(pose[9], pose[10], pose[11], pose[2], pose[5], pose[8], arm, &ok);
     if (!ok)
-        return NULL;
+        return -1;
     if (n_arm == 0)
-        Py_RETURN_NONE;
+        return 0;
     /* order: (gap2, a, w1, w2, w3) sorted by gap2, then a (the list sort of tuples). */
     double gap[4], w[4][3];
     int order[4];
@@ -398,7 +396,7 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         order[j] = a;
     }
     int found = 0, best_a = 0, best_w = 0;
-    double best[6], best_d = 0.0, best_gap = INFINITY;
+    double best_d = 0.0, best_gap = INFINITY;
     for (int i = 0; i < n_arm; i++) {
         int a = order[i];
         double gap2 = gap[a];
@@ -407,7 +405,7 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         double wrist[2][3];
         int n_wrist = wrist_solutions(arm[a][0], arm[a][2], rot, n[3], n[5], wrist, &ok);
         if (!ok)
-            return NULL;
+            return -1;
         for (int k = 0; k < n_wrist; k++) {
             double fitted[6] = {w[a][0], w[a][1], w[a][2], 0.0, 0.0, 0.0};
             for (int j = 0; j < 3; j++)
@@ -416,7 +414,7 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             double d = gap2 + d4 * d4 + d5 * d5 + d6 * d6;
             if (sqrt(d) - 1e-6 > best_gap)
                 continue;
-            if (limited) {
+            if (lo != NULL) {
                 int inside = 1;
                 for (int j = 0; j < 6; j++)
                     inside = inside && lo[j] <= fitted[j] && fitted[j] <= hi[j];
@@ -437,7 +435,7 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             }
             if (!found || d < best_d || (d == best_d && (a < best_a || (a == best_a && k < best_w)))) {
                 found = 1;
-                memcpy(best, fitted, sizeof best);
+                memcpy(best, fitted, 6 * sizeof best[0]);
                 best_d = d;
                 best_a = a;
                 best_w = k;
@@ -445,9 +443,111 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             }
         }
     }
-    if (!found)
+    return found;
+}
+
+/* 6 limits each, or both None (*limited = 0); 0 when Python's code has to answer. */
+static int limits_of(PyObject *lower, PyObject *upper, double lo[6], double hi[6], int *limited)
+{
+    *limited = lower != Py_None;
+    if (*limited != (upper != Py_None))
+        return 0;
+    return !*limited || (finite_seq(lower, 6, lo) && finite_seq(upper, 6, hi));
+}
+
+/* nearest(pose, near, lower, upper): _nearest's solution as a list, or None when Python's
+ * code has to answer (see the top of the file). pose: the 12 floats of a validated pose
+ * (rotation row-major, then position); lower, upper: 6 floats each, or both None. */
+static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double pose[12], n[6], lo[6], hi[6], best[6];
+    int limited;
+    if (!check_configured())
+        return NULL;
+    if (nargs != 4 || !finite_seq(args[0], 12, pose) || !finite_seq(args[1], 6, n) ||
+        !limits_of(args[2], args[3], lo, hi, &limited))
+        Py_RETURN_NONE;
+    int found = nearest_core(pose, n, limited ? lo : NULL, limited ? hi : NULL, best);
+    if (found < 0)
+        return NULL;
+    if (found == 0)
         Py_RETURN_NONE;
     return float_list(best, 6);
+}
+
+/* rows_from_rotvec of robotics/frames.py. */
+static void rows_from_rotvec(double rx, double ry, double rz, double d[9])
+{
+    double angle = sqrt(rx * rx + ry * ry + rz * rz);
+    if (angle < 1e-12) {
+        double r[9] = {1.0, -rz, ry, rz, 1.0, -rx, -ry, rx, 1.0};
+        memcpy(d, r, sizeof r);
+        return;
+    }
+    double x = rx / angle, y = ry / angle, z = rz / angle;
+    double s = sin(angle), c = 1.0 - cos(angle);
+    double xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
+    double r[9] = {1.0 + c * (-yy - zz), -s * z + c * xy, s * y + c * xz,
+                   s * z + c * xy, 1.0 + c * (-xx - zz), -s * x + c * yz,
+                   -s * y + c * xz, s * x + c * yz, 1.0 + c * (-xx - yy)};
+    memcpy(d, r, sizeof r);
+}
+
+/* joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows, singular_tol, lower,
+ * upper): robotics.forcectl.joint_references_floats once it has nominal_rows and found
+ * x_mod or x_mod_rate not all zero: (q_ref, qd_ref) as two lists, or None when Python's
+ * code has to answer (and also when the Jacobian's structural bound does not pass
+ * singular_tol: the SVD and the error are Python's). */
+static PyObject *joint_references(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q_nom[6], qd_nom[6], q[6], x[6], r[6], nr[12], lo[6], hi[6], tol;
+    int limited;
+    if (!check_configured())
+        return NULL;
+    if (nargs != 9 || !finite_seq(args[0], 6, q_nom) || !finite_seq(args[1], 6, qd_nom) ||
+        !finite_seq(args[2], 6, q) || !finite_seq(args[3], 6, x) ||
+        !finite_seq(args[4], 6, r) || !finite_seq(args[5], 12, nr) ||
+        !finite_args(args + 6, 1, &tol) || !limits_of(args[7], args[8], lo, hi, &limited))
+        Py_RETURN_NONE;
+    double n11 = nr[0], n12 = nr[1], n13 = nr[2], px = nr[3], n21 = nr[4], n22 = nr[5];
+    double n23 = nr[6], py = nr[7], n31 = nr[8], n32 = nr[9], n33 = nr[10], pz = nr[11];
+    double d[9];
+    rows_from_rotvec(-x[3], -x[4], -x[5], d);
+    double d11 = d[0], d12 = d[1], d13 = d[2], d21 = d[3], d22 = d[4], d23 = d[5];
+    double d31 = d[6], d32 = d[7], d33 = d[8];
+    /* The target pose in _nearest's order: rotation row-major, then position. */
+    double pose[12] = {n11 * d11 + n12 * d21 + n13 * d31, n11 * d12 + n12 * d22 + n13 * d32,
+                       n11 * d13 + n12 * d23 + n13 * d33,
+                       n21 * d11 + n22 * d21 + n23 * d31, n21 * d12 + n22 * d22 + n23 * d32,
+                       n21 * d13 + n22 * d23 + n23 * d33,
+                       n31 * d11 + n32 * d21 + n33 * d31, n31 * d12 + n32 * d22 + n33 * d32,
+                       n31 * d13 + n32 * d23 + n33 * d33,
+                       px - (n11 * x[0] + n12 * x[1] + n13 * x[2]),
+                       py - (n21 * x[0] + n22 * x[1] + n23 * x[2]),
+                       pz - (n31 * x[0] + n32 * x[1] + n33 * x[2])};
+    double q_ref[6], rates[6], qd_ref[6];
+    int found = nearest_core(pose, q, limited ? lo : NULL, limited ? hi : NULL, q_ref);
+    if (found < 0)
+        return NULL;
+    if (found == 0)
+        Py_RETURN_NONE;
+    double twist[6] = {-(n11 * r[0] + n12 * r[1] + n13 * r[2]),
+                       -(n21 * r[0] + n22 * r[1] + n23 * r[2]),
+                       -(n31 * r[0] + n32 * r[1] + n33 * r[2]),
+                       -(n11 * r[3] + n12 * r[4] + n13 * r[5]),
+                       -(n21 * r[3] + n22 * r[4] + n23 * r[5]),
+                       -(n31 * r[3] + n32 * r[4] + n33 * r[5])};
+    double sigma_lower = joint_rates_core(q_ref, twist, rates);
+    if (!(sigma_lower >= tol))
+        Py_RETURN_NONE;
+    for (int j = 0; j < 6; j++)
+        qd_ref[j] = qd_nom[j] + rates[j];
+    PyObject *a = float_list(q_ref, 6), *b = NULL, *t = NULL;
+    if (a != NULL && (b = float_list(qd_ref, 6)) != NULL)
+        t = PyTuple_Pack(2, a, b);
+    Py_XDECREF(a);
+    Py_XDECREF(b);
+    return t;
 }
 
 static int get_constant(PyObject *dict, const char *name, double *out)
@@ -492,6 +592,9 @@ static PyMethodDef methods[] = {
      "joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): robotics.irb2000.joint_rates, or None."},
     {"nearest", (PyCFunction)(void (*)(void))nearest, METH_FASTCALL,
      "nearest(pose, near, lower, upper): robotics.irb2000._nearest, or None."},
+    {"joint_references", (PyCFunction)(void (*)(void))joint_references, METH_FASTCALL,
+     "joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows, singular_tol, "
+     "lower, upper): robotics.forcectl.joint_references_floats, or None."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -1033,6 +1033,13 @@ def joint_references_floats(q_nom, qd_nom, q, x_mod, x_mod_rate,
         return list(q_nom), list(qd_nom)
     if nominal_rows is None:
         nominal_rows = irb2000.fk_rows(q_nom)
+    compiled = irb2000._C  # the chain below in C, with the same bits (robotics/_irb2000.c)
+    if compiled is not None:
+        lower, upper = irb2000._DEFAULT_LIMIT_LISTS
+        done = compiled.joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows,
+                                         singular_tol, lower, upper)
+        if done is not None:
+            return done
     n11, n12, n13, px, n21, n22, n23, py, n31, n32, n33, pz = nominal_rows
     x1, x2, x3, x4, x5, x6 = x_mod
     d11, d12, d13, d21, d22, d23, d31, d32, d33 = rows_from_rotvec((-x4, -x5, -x6))

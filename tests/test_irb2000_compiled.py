@@ -131,7 +131,12 @@ def test_a_solution_a_hair_beyond_a_limit_is_clipped_onto_it(joint, side):
 
 
 def test_the_controller_chain_gives_the_python_bits():
+    """forcectl.joint_references_floats: the module answers the whole chain (modified pose,
+    IK, joint rates) unless the Jacobian's structural bound fails the singularity test,
+    whose SVD and error stay Python's; the wrist-singular configurations make both."""
     rng = np.random.default_rng(7)
+    lower, upper = k._DEFAULT_LIMIT_LISTS
+    declined = 0
     for q_nom in configurations(500, 9):
         q = (np.asarray(q_nom) + rng.normal(scale=1e-3, size=6)).tolist()
         x_mod = rng.normal(scale=2e-3, size=6).tolist()
@@ -144,6 +149,9 @@ def test_the_controller_chain_gives_the_python_bits():
         else:
             assert_same(ref[0], got[0], q_nom)
             assert_same(ref[1], got[1], q_nom)
+        declined += C.joint_references(q_nom, qd, q, x_mod, rate, k.fk_rows(q_nom),
+                                       forcectl.SINGULAR_TOL, lower, upper) is None
+    assert 0 < declined < 200, declined  # a fifth of the configurations are wrist-singular
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])

@@ -222,7 +222,7 @@ def test_the_compiled_kinematics_give_the_python_bits(ssp_package, name, monkeyp
     fast = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
     assert calls.get("rows_at", 0) > 300, calls  # the IRB2000 FMU's forward kinematics
     if not name.startswith("position"):  # the controller's IK and joint rates
-        assert calls.get("nearest", 0) > 0 and calls.get("joint_rates", 0) > 0, calls
+        assert calls.get("joint_references", 0) > 200, calls
     monkeypatch.setattr(irb2000, "_C", None)
     slow = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
     assert fast.dtype.names == slow.dtype.names and len(fast) == 301
