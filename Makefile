@@ -20,7 +20,7 @@ STAMP  := $(VENV)/.installed
 
 all: demo
 
-$(STAMP): pyproject.toml orchestrator/_jacobi.c robotics/_irb2000.c
+$(STAMP): pyproject.toml orchestrator/_jacobi.c robotics/_kernels.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'

@@ -11,7 +11,9 @@ script stem (``coop_irb6``), the stem without ``coop_`` (``irb6``) or the class 
 
 For each script the build
 
-1. stages the bundle: a copy of ``robotics/`` (sources and ``robotics/data``), of
+1. stages the bundle: a copy of ``robotics/`` (sources, ``robotics/data`` and the compiled
+   kernels ``robotics/_kernels.*.so`` when the install built them, see
+   :mod:`robotics.compiled`), of
    ``fmus/__init__.py`` + ``fmus/common.py`` and of the non-``coop_`` modules of the
    script's own folder (support code shared by the FMUs of that folder), without caches;
 2. runs ``python -m pythonfmu build --handle-state`` on it in a fresh interpreter, with the

@@ -1033,7 +1033,7 @@ def joint_references_floats(q_nom, qd_nom, q, x_mod, x_mod_rate,
         return list(q_nom), list(qd_nom)
     if nominal_rows is None:
         nominal_rows = irb2000.fk_rows(q_nom)
-    compiled = irb2000._C  # the chain below in C, with the same bits (robotics/_irb2000.c)
+    compiled = irb2000._C  # the chain below in C, with the same bits (robotics.compiled)
     if compiled is not None:
         lower, upper = irb2000._DEFAULT_LIMIT_LISTS
         done = compiled.joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows,

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from robotics import compiled
 from robotics.errors import RoboticsError
 
 __all__ = [
@@ -108,6 +109,10 @@ def quat_from_rows(rot) -> tuple[float, float, float, float]:
     tuple of 4 float
         ``(w, x, y, z)``, unit norm, ``w >= 0`` (the same numbers as ``quat_from_rot``).
     """
+    if _C is not None:
+        done = _C.quat_from_rows(rot)
+        if done is not None:
+            return done
     r11, r12, r13, r21, r22, r23, r31, r32, r33 = rot
     tr = r11 + r22 + r33
     if tr >= r11 and tr >= r22 and tr >= r33:
@@ -154,6 +159,10 @@ def rows_from_quat(q) -> tuple[float, ...]:
     RoboticsError
         For a zero quaternion (norm below 1e-12).
     """
+    if _C is not None:
+        done = _C.rows_from_quat(q)
+        if done is not None:
+            return done
     w, x, y, z = map(float, q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not n > 1e-12:
@@ -277,3 +286,8 @@ def wrench_transmission(T_ab) -> np.ndarray:
     J[3:, :3] = skew(T_ab[:3, 3]) @ R
     J[3:, 3:] = R
     return J
+
+
+#: The compiled :func:`quat_from_rows` and :func:`rows_from_quat` (the same bits), or None
+#: (:mod:`robotics.compiled`).
+_C = compiled.module()

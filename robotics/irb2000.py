@@ -30,11 +30,11 @@ reference implementations the tests compare against and the benchmark's baseline
 from __future__ import annotations
 
 import math
-import os
 from typing import NamedTuple
 
 import numpy as np
 
+from robotics import compiled
 from robotics.errors import JointLimitError, RoboticsError, UnreachablePoseError
 
 __all__ = [
@@ -1165,41 +1165,25 @@ def ik_all_numpy(T) -> list[np.ndarray]:
 
 
 # --------------------------------------------------------------------------------------------
-# The compiled per-step kernels (robotics/_irb2000.c)
+# The compiled per-step kernels (robotics/_kernels.c, see robotics.compiled)
 # --------------------------------------------------------------------------------------------
-
-#: The version of ``robotics/_irb2000.c`` this module was written for.
-_C_VERSION = 1
 
 
 def _compiled():
-    """``robotics._irb2000`` configured with this module's constants, or None.
-
-    The module makes :func:`_rows_at`, :func:`joint_rates` and :func:`_nearest` (so
-    :func:`fk_rows`, :func:`ik_rows`, :func:`ik` and the controllers' chain) with the same
-    floating-point operations in the same order, so it returns the same bits as the Python
-    code below them, which stays the reference and answers whatever the module hands back
-    (an input that is not finite, an unreachable pose). None when the module is not built
-    (an install without a C compiler), was built from another version of the source, or
-    the environment sets ``ROBOTICS_PURE_PYTHON=1`` (tests compare both that way).
-    """
-    if os.environ.get("ROBOTICS_PURE_PYTHON", "") not in ("", "0"):
-        return None
-    try:
-        from robotics import _irb2000
-    except ImportError:
-        return None
-    if getattr(_irb2000, "VERSION", None) != _C_VERSION:
-        return None
-    _irb2000.configure({
-        "A2": _A2, "A3": _A3, "D1": _D1, "D4": _D4, "TOOL_ROT": _TOOL_ROT,
-        "WCP_TO_TCP": WCP_TO_TCP, "A2_SQ": _A2_SQ, "L3": _L3, "L3_SQ": _L3_SQ,
-        "TWO_A2_L3": _TWO_A2_L3, "BETA3": _BETA3, "HALF_PI": _HALF_PI, "PI": _PI,
-        "TWO_PI": _TWO_PI, "CT": _CT, "ST": _ST, "ARM_SINGULAR_TOL": ARM_SINGULAR_TOL,
-        "WRIST_SINGULAR_TOL": WRIST_SINGULAR_TOL, "LIMIT_SLACK": _LIMIT_SLACK,
-        "SIGMA_MIN_SHIFT": _SIGMA_MIN_SHIFT,
-    }, math.hypot)
-    return _irb2000
+    """``robotics._kernels`` configured with this module's constants, or None. It makes
+    :func:`_rows_at`, :func:`joint_rates` and :func:`_nearest` (so :func:`fk_rows`,
+    :func:`ik_rows`, :func:`ik` and the controllers' chain) with the same bits."""
+    kernels = compiled.module()
+    if kernels is not None:
+        kernels.configure_irb2000({
+            "A2": _A2, "A3": _A3, "D1": _D1, "D4": _D4, "TOOL_ROT": _TOOL_ROT,
+            "WCP_TO_TCP": WCP_TO_TCP, "A2_SQ": _A2_SQ, "L3": _L3, "L3_SQ": _L3_SQ,
+            "TWO_A2_L3": _TWO_A2_L3, "BETA3": _BETA3, "HALF_PI": _HALF_PI, "PI": _PI,
+            "TWO_PI": _TWO_PI, "CT": _CT, "ST": _ST, "ARM_SINGULAR_TOL": ARM_SINGULAR_TOL,
+            "WRIST_SINGULAR_TOL": WRIST_SINGULAR_TOL, "LIMIT_SLACK": _LIMIT_SLACK,
+            "SIGMA_MIN_SHIFT": _SIGMA_MIN_SHIFT,
+        }, math.hypot)
+    return kernels
 
 
 _C = _compiled()

@@ -57,6 +57,7 @@ import math
 
 import numpy as np
 
+from robotics import compiled
 from robotics.errors import JointLimitError, RoboticsError, UnreachablePoseError
 from robotics.frames import orientation_error
 
@@ -242,6 +243,10 @@ def fk_rows(q, tool_length: float = 0.0, check: bool = True) -> tuple[float, ...
     JointLimitError, RoboticsError
         As :func:`fk`.
     """
+    if _C is not None and type(tool_length) is float:
+        rows = _C.irb6_rows(q, FLANGE + tool_length, check)
+        if rows is not None:
+            return rows
     qf = _as_joints(q)
     if check:
         _check_limits(qf)
@@ -380,3 +385,16 @@ def link_points(q, tool_length: float = 0.0) -> np.ndarray:
     v4 = v3 + np.array([math.cos(q1) * radial4, math.sin(q1) * radial4, -L4 * math.sin(q3)])
     v5 = v4 + orientation_from_j45(q1, q4, q5) @ np.array([xi, 0.0, 0.0])
     return np.vstack([v1, v2, v3, v4, v5])
+
+
+def _compiled():
+    """``robotics._kernels`` configured with this module's constants, or None: it makes
+    :func:`fk_rows` with the same bits (:mod:`robotics.compiled`)."""
+    kernels = compiled.module()
+    if kernels is not None:
+        kernels.configure_irb6({"L1": L1, "L3": L3, "L4": L4, "BASE_HEIGHT": BASE_HEIGHT,
+                                "J23_LIMIT": J23_LIMIT, "LOWER": _LOWER, "UPPER": _UPPER})
+    return kernels
+
+
+_C = _compiled()

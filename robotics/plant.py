@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from robotics import compiled
 from robotics.errors import RoboticsError
 
 __all__ = ["first_order_factors", "first_order_step", "first_order_step_floats", "saturate",
@@ -160,6 +161,10 @@ def first_order_step_floats(q, q_ref, qd_ref, T, h: float,
     """
     if factors is None:
         factors = first_order_factors(T, h)
+    if _C is not None:
+        done = _C.first_order_step(q, q_ref, qd_ref, T, factors)
+        if done is not None:
+            return done
     q_next, qd_next = [], []
     for x, r, v, t, a in zip(q, q_ref, qd_ref, T, factors, strict=True):
         x_ss = r + t * v
@@ -177,6 +182,10 @@ def saturate_floats(q, qd, lower, upper) -> tuple[list[float], list[float], list
     q_sat, qd_sat : list of float
     at_stop : list of bool
     """
+    if _C is not None:
+        done = _C.saturate(q, qd, lower, upper)
+        if done is not None:
+            return done
     for x, lo, hi in zip(q, lower, upper, strict=True):
         if not lo <= x <= hi:
             break
@@ -190,3 +199,8 @@ def saturate_floats(q, qd, lower, upper) -> tuple[list[float], list[float], list
         qd_sat.append(0.0 if (below and v < 0.0) or (above and v > 0.0) else v)
         at_stop.append(below or above)
     return q_sat, qd_sat, at_stop
+
+
+#: The compiled :func:`first_order_step_floats` and :func:`saturate_floats` (the same
+#: bits), or None (:mod:`robotics.compiled`).
+_C = compiled.module()

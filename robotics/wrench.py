@@ -37,11 +37,14 @@ The functions are called every control step: they work on plain floats and small
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from robotics import compiled
 from robotics.cell import BEAM_LENGTH, GRASP_ROTATION
 from robotics.errors import RoboticsError
-from robotics.frames import rotvec_from_rot, rotvec_from_rows
+from robotics.frames import rotvec_from_rot, rotvec_from_rows, rows_from_quat
 
 __all__ = [
     "G",
@@ -59,6 +62,7 @@ __all__ = [
     "beam_end_pose",
     "contact_displacement",
     "contact_displacement_floats",
+    "beam_displacement_floats",
     "spring_damper_wrench",
     "contact_wrench",
     "to_sensor_frame",
@@ -298,6 +302,75 @@ def contact_displacement_floats(beamend_rows, tcp_rows) -> list[float]:
            t13 * b13 + t23 * b23 + t33 * b33)  # fmt: skip
     return [t11 * dx + t21 * dy + t31 * dz, t12 * dx + t22 * dy + t32 * dz,
             t13 * dx + t23 * dy + t33 * dz, *rotvec_from_rows(rel)]
+
+
+#: :data:`robotics.cell.GRASP_ROTATION` as 9 floats, row-major.
+_GRASP_ROWS = GRASP_ROTATION.ravel().tolist()
+
+
+def beam_displacement_floats(p6, quat6, p2000, quat2000, base_p, base_yaw: float,
+                             beam_length: float) -> tuple[list[float], tuple[float, ...]]:
+    """``dX`` of the beam end relative to the IRB 2000 TCP from the two robots' poses
+    (thesis 5.4): what the BeamContact FMU computes from its inputs, in plain floats.
+
+    The beam end is :func:`beam_end_pose` of the IRB 6 tool pose (world), brought into the
+    IRB 2000 base frame ``Rz(base_yaw)^T (R, p - base_p)``; then
+    :func:`contact_displacement_floats` against the TCP pose there. The same numbers as
+    ``contact_displacement(inv(T_world_base) @ beam_end_pose(T6), T_tcp)``.
+
+    Parameters
+    ----------
+    p6, quat6 : sequence of 3 and 4 float
+        IRB 6 tool position (m) and orientation ``[w, x, y, z]`` in world.
+    p2000, quat2000 : sequence of 3 and 4 float
+        IRB 2000 TCP position (m) and orientation in the IRB 2000 base frame.
+    base_p : sequence of 3 float
+        IRB 2000 base position in world, m.
+    base_yaw : float
+        IRB 2000 base rotation about the world z axis, rad.
+    beam_length : float
+        Distance between the two TCPs along the IRB 6 tool x axis, m.
+
+    Returns
+    -------
+    dX : list of 6 float
+        ``[dx, dy, dz, dgamma, dbeta, dalpha]``, TCP frame, m and rad.
+    tcp_rotation : tuple of 9 float
+        The IRB 2000 TCP rotation (base frame), row-major.
+
+    Raises
+    ------
+    RoboticsError
+        For a quaternion of zero norm.
+    """
+    if _C is not None:
+        done = _C.beam_displacement(p6, quat6, p2000, quat2000, base_p, base_yaw, beam_length,
+                                    _GRASP_ROWS)
+        if done is not None:
+            return done
+    a11, a12, a13, a21, a22, a23, a31, a32, a33 = rows_from_quat(quat6)
+    t_rot = rows_from_quat(quat2000)
+    p6x, p6y, p6z = p6
+    g11, g12, g13, g21, g22, g23, g31, g32, g33 = _GRASP_ROWS
+    length = float(beam_length)
+    # Beam end in world: R6 GRASP, p6 + L x6 (beam_end_pose).
+    e11, e12, e13 = (a11 * g11 + a12 * g21 + a13 * g31, a11 * g12 + a12 * g22 + a13 * g32,
+                     a11 * g13 + a12 * g23 + a13 * g33)
+    e21, e22, e23 = (a21 * g11 + a22 * g21 + a23 * g31, a21 * g12 + a22 * g22 + a23 * g32,
+                     a21 * g13 + a22 * g23 + a23 * g33)
+    e31, e32, e33 = (a31 * g11 + a32 * g21 + a33 * g31, a31 * g12 + a32 * g22 + a33 * g32,
+                     a31 * g13 + a32 * g23 + a33 * g33)
+    ex, ey, ez = p6x + length * a11, p6y + length * a21, p6z + length * a31
+    # ... in the IRB 2000 base frame: Rz(yaw)^T (R, p - base_p).
+    c, sn = math.cos(base_yaw), math.sin(base_yaw)
+    bx, by, bz = base_p
+    dx, dy, dz = ex - bx, ey - by, ez - bz
+    end = (c * e11 + sn * e21, c * e12 + sn * e22, c * e13 + sn * e23, c * dx + sn * dy,
+           -sn * e11 + c * e21, -sn * e12 + c * e22, -sn * e13 + c * e23, -sn * dx + c * dy,
+           e31, e32, e33, dz)  # fmt: skip
+    px, py, pz = p2000
+    tcp = (*t_rot[0:3], px, *t_rot[3:6], py, *t_rot[6:9], pz)
+    return contact_displacement_floats(end, tcp), t_rot
 
 
 def spring_damper_wrench(
@@ -552,3 +625,8 @@ def sensor_reading(
         + _vec(offsets, 6, "offsets")
     )
     return saturate(r) if clip else r
+
+
+#: The compiled :func:`beam_displacement_floats` (the same bits), or None
+#: (:mod:`robotics.compiled`).
+_C = compiled.module()

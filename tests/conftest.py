@@ -38,17 +38,22 @@ def pytest_unconfigure(config):
         exit_process(int(_SESSION[-1].exitstatus))
 
 
+#: The modules whose per-step functions have compiled versions (robotics/compiled.py).
+COMPILED_USERS = ("irb2000", "irb6", "frames", "plant", "wrench")
+
+
 @pytest.fixture(params=["compiled", "python"])
-def irb2000_kernels(request, monkeypatch):
-    """Run a test with the compiled IRB 2000 kernels (robotics/_irb2000.c) and with the
-    Python code they replace: the modules that use it as ``autouse`` check both against
-    their independent expectations (the compiled run is skipped without the module, which
-    tests/test_irb2000_compiled.py reports as a broken install)."""
-    from robotics import irb2000
+def both_kernels(request, monkeypatch):
+    """Run a test with the compiled kernels (robotics/_kernels.c) and with the Python code
+    they replace: the modules that use it as ``autouse`` check both against their
+    independent expectations (the compiled run is skipped without the module, which
+    tests/test_compiled.py reports as a broken install)."""
+    import importlib
 
+    modules = [importlib.import_module(f"robotics.{name}") for name in COMPILED_USERS]
     if request.param == "python":
-        monkeypatch.setattr(irb2000, "_C", None)
-    elif irb2000._C is None:
-        pytest.skip("robotics._irb2000 is not built")
+        for module in modules:
+            monkeypatch.setattr(module, "_C", None)
+    elif any(module._C is None for module in modules):
+        pytest.skip("robotics._kernels is not built")
     return request.param
-

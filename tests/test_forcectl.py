@@ -27,7 +27,7 @@ from robotics.forcectl import (
 E = np.array([2.0, -1.0, 0.5, 0.2, -0.1, 0.05])  # N and N.m
 ALL = np.ones(6, dtype=bool)
 
-pytestmark = pytest.mark.usefixtures("irb2000_kernels")  # both kernels, see conftest
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
 
 
 def run_pi(gains, errors, h):

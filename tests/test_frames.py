@@ -26,6 +26,8 @@ from robotics.frames import (
 
 S2 = math.sqrt(0.5)
 
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
+
 
 def random_rotation(rng):
     q = rng.normal(size=4)

@@ -16,7 +16,7 @@ from robotics.frames import rot_x, rot_y, rot_z, rotvec_from_rot, transform
 LOWER, UPPER = k.JOINT_LIMITS
 C230, S230 = math.cos(math.radians(230.0)), math.sin(math.radians(230.0))
 
-pytestmark = pytest.mark.usefixtures("irb2000_kernels")  # both kernels, see conftest
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
 
 
 def random_configs(n, seed):

@@ -11,6 +11,8 @@ from robotics.frames import rot_x, rot_y, rot_z, transform
 
 DEG = math.pi / 180
 
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
+
 
 def random_configs(n, seed=6):
     """Joint vectors uniformly inside the limits, |q2 - q3| <= 40 deg, q5 in (-pi, pi)."""

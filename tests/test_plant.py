@@ -8,6 +8,8 @@ import pytest
 from robotics.errors import RoboticsError
 from robotics.plant import check_time_constants, first_order_step, saturate
 
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
+
 
 @pytest.mark.parametrize("h", [0.001, 0.004, 0.01, 0.05, 0.3])
 def test_step_response_is_the_analytic_exponential(h):

@@ -10,6 +10,7 @@ from robotics.cell import GRASP_ROTATION, T_WORLD_IRB2000
 from robotics.errors import RoboticsError
 from robotics.frames import (
     inv_transform,
+    quat_from_rot,
     rot_from_rotvec,
     rot_x,
     rot_y,
@@ -20,6 +21,8 @@ from robotics.frames import (
 )
 
 W = 5.564 * 9.81  # thesis 5.2: 54.58 N
+
+pytestmark = pytest.mark.usefixtures("both_kernels")  # compiled and Python, see conftest
 
 
 def random_rotation(rng):
@@ -241,3 +244,25 @@ def test_chain_with_both_robots_zero_at_nominal_and_recovered_through_the_sensor
         wrench.compensate_gravity(reading, T_base_sensor[:3, :3]), T_sensor_tcp
     )
     np.testing.assert_allclose(recovered, contact, atol=1e-9)
+
+
+def test_beam_displacement_floats_is_the_numpy_route():
+    """The BeamContact FMU's dX from the robots' poses = contact_displacement of the beam
+    end (beam_end_pose of the IRB 6 tool, brought into the IRB 2000 base frame) and the
+    TCP there, computed with numpy matrices."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q6 = rng.uniform(-0.3, 0.3, size=5)
+        q2000 = rng.uniform(-0.5, 0.5, size=6)
+        T6 = irb6.fk(q6, check=False)
+        T_tcp = irb2000.fk(q2000)
+        yaw, base_p = float(rng.uniform(-1.0, 1.0)), rng.normal(size=3)
+        length = float(rng.uniform(0.5, 1.5))
+        T_world_base = transform(rot_z(yaw), base_p)
+        expected = wrench.contact_displacement(
+            inv_transform(T_world_base) @ wrench.beam_end_pose(T6, length), T_tcp)
+        dX, rot = wrench.beam_displacement_floats(
+            T6[:3, 3].tolist(), quat_from_rot(T6[:3, :3]).tolist(), T_tcp[:3, 3].tolist(),
+            quat_from_rot(T_tcp[:3, :3]).tolist(), base_p.tolist(), yaw, length)
+        np.testing.assert_allclose(dX, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.reshape(rot, (3, 3)), T_tcp[:3, :3], rtol=0, atol=1e-14)

@@ -26,7 +26,6 @@ from fmus.common import (  # noqa: E402
 from robotics import irb6, irb2000, wrench  # noqa: E402
 from robotics.cell import (  # noqa: E402
     BEAM_LENGTH,
-    GRASP_ROTATION,
     IRB2000_BASE_POSITION,
     IRB2000_BASE_YAW,
 )
@@ -43,7 +42,6 @@ from robotics.trajectory import load_table  # noqa: E402
 #: Pose of the TCP in the JR3 sensor frame: fixed (Table 2.1, TCP row: 281 mm along z).
 T_SENSOR_TCP = inv_transform(irb2000.fk_sensor(np.zeros(6))) @ irb2000.fk(np.zeros(6))
 _SENSOR_TCP_ROWS = T_SENSOR_TCP[:3, :].ravel().tolist()
-_GRASP = GRASP_ROTATION.tolist()
 #: Default noise standard deviations, N and N.m (thesis: noise added, values not given).
 NOISE_STD_DEFAULT = np.array([0.2, 0.2, 0.2, 0.01, 0.01, 0.01])
 #: Noise samples (of six draws) taken from the generator at once.
@@ -196,29 +194,14 @@ class BeamContact(CoopSlave):
         return self._displacement_value
 
     def _compute_displacement(self) -> tuple[list[float], tuple[float, ...]]:
-        a11, a12, a13, a21, a22, a23, a31, a32, a33 = self._rotation("quat6")
-        t_rot = self._rotation("quat2000")
-        p6x, p6y, p6z = self.p6
-        (g11, g12, g13), (g21, g22, g23), (g31, g32, g33) = _GRASP
-        length = float(self.beam_length)
-        # Beam end in world: R6 GRASP, p6 + L x6 (wrench.beam_end_pose).
-        e11, e12, e13 = (a11 * g11 + a12 * g21 + a13 * g31, a11 * g12 + a12 * g22 + a13 * g32,
-                         a11 * g13 + a12 * g23 + a13 * g33)
-        e21, e22, e23 = (a21 * g11 + a22 * g21 + a23 * g31, a21 * g12 + a22 * g22 + a23 * g32,
-                         a21 * g13 + a22 * g23 + a23 * g33)
-        e31, e32, e33 = (a31 * g11 + a32 * g21 + a33 * g31, a31 * g12 + a32 * g22 + a33 * g32,
-                         a31 * g13 + a32 * g23 + a33 * g33)
-        ex, ey, ez = p6x + length * a11, p6y + length * a21, p6z + length * a31
-        # ... in the IRB 2000 base frame: Rz(yaw)^T (R, p - base_p).
-        c, sn = math.cos(self.base_yaw), math.sin(self.base_yaw)
-        bx, by, bz = self.base_p
-        dx, dy, dz = ex - bx, ey - by, ez - bz
-        end = (c * e11 + sn * e21, c * e12 + sn * e22, c * e13 + sn * e23, c * dx + sn * dy,
-               -sn * e11 + c * e21, -sn * e12 + c * e22, -sn * e13 + c * e23, -sn * dx + c * dy,
-               e31, e32, e33, dz)  # fmt: skip
-        px, py, pz = self.p2000
-        tcp = (*t_rot[0:3], px, *t_rot[3:6], py, *t_rot[6:9], pz)
-        return wrench.contact_displacement_floats(end, tcp), t_rot
+        try:
+            return wrench.beam_displacement_floats(self.p6, self.quat6, self.p2000,
+                                                   self.quat2000, self.base_p, self.base_yaw,
+                                                   self.beam_length)
+        except RoboticsError:
+            for name in ("quat6", "quat2000"):  # the input at fault, by name
+                self._rotation(name)
+            raise
 
     def evaluate(self) -> None:
         """dX, its backward-difference rate, the contact wrench and the JR3 reading."""

@@ -199,16 +199,18 @@ def test_the_c_step_gives_the_python_loops_bits(ssp_package, name, monkeypatch):
 
 
 @pytest.mark.parametrize("name", EQUALITY_RUNS)
-def test_the_compiled_kinematics_give_the_python_bits(ssp_package, name, monkeypatch):
+def test_the_compiled_kernels_give_the_python_bits(ssp_package, name, monkeypatch):
     """The FMUs of a run (in this process they share its ``robotics``) call the compiled
-    IRB 2000 kinematics (robotics/_irb2000.c), and the run gives the bits of the same run
-    with the Python code."""
-    from robotics import irb2000
+    kernels (robotics/_kernels.c), and the run gives the bits of the same run with the
+    Python code."""
+    import importlib
 
-    if irb2000._C is None:
-        pytest.skip("robotics._irb2000 is not built (tests/test_irb2000_compiled.py fails)")
+    modules = [importlib.import_module(f"robotics.{m}") for m in ("irb2000", "irb6", "frames",
+                                                                   "plant", "wrench")]
+    real = modules[0]._C
+    if real is None:
+        pytest.skip("robotics._kernels is not built (tests/test_compiled.py fails)")
     calls: dict[str, int] = {}
-    real = irb2000._C
 
     class Counting:
         def __getattr__(self, attr):
@@ -218,12 +220,17 @@ def test_the_compiled_kinematics_give_the_python_bits(ssp_package, name, monkeyp
                 calls[attr] = calls.get(attr, 0) + 1
                 return function(*args)
             return counted
-    monkeypatch.setattr(irb2000, "_C", Counting())
+    for module in modules:
+        monkeypatch.setattr(module, "_C", Counting())
     fast = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
-    assert calls.get("rows_at", 0) > 300, calls  # the IRB2000 FMU's forward kinematics
+    # Every step: both plants' kinematics, steps and stops, the TCP quaternions.
+    for kernel in ("rows_at", "irb6_rows", "first_order_step", "saturate", "quat_from_rows",
+                   "beam_displacement"):
+        assert calls.get(kernel, 0) >= 300, (kernel, calls)
     if not name.startswith("position"):  # the controller's IK and joint rates
         assert calls.get("joint_references", 0) > 200, calls
-    monkeypatch.setattr(irb2000, "_C", None)
+    for module in modules:
+        monkeypatch.setattr(module, "_C", None)
     slow = monolithic.run_orchestrator(ssp_package, name, stop_time=0.3)
     assert fast.dtype.names == slow.dtype.names and len(fast) == 301
     for column in fast.dtype.names:

@@ -1,28 +1,38 @@
 /*
- * The per-step IRB 2000 kinematics of robotics/irb2000.py in C: forward kinematics rows
- * (_rows_at), joint rates by the spherical-wrist structure (joint_rates) and the IK
- * solution nearest to a configuration (_nearest, with _arm_solutions, _wrist_solutions,
- * _residual_t6 and _fit). Each function makes the Python function's floating-point
- * operations in the Python function's order, so that it returns the same bits:
+ * The FMUs' per-step kernels of robotics/ in C (robotics/compiled.py says when they run):
+ *
+ *  - robotics/irb2000.py: forward kinematics rows (_rows_at), joint rates by the
+ *    spherical-wrist structure (joint_rates), the IK solution nearest to a configuration
+ *    (_nearest, with _arm_solutions, _wrist_solutions, _residual_t6 and _fit), and the
+ *    controllers' chain after the law (robotics/forcectl.py, joint_references_floats);
+ *  - robotics/irb6.py: forward kinematics rows (fk_rows);
+ *  - robotics/frames.py: quat_from_rows, rows_from_quat;
+ *  - robotics/wrench.py: beam_displacement_floats (with contact_displacement_floats and
+ *    rotvec_from_rows of robotics/frames.py);
+ *  - robotics/plant.py: first_order_step_floats, saturate_floats.
+ *
+ * Each function makes the Python function's floating-point operations in the Python
+ * function's order, so that it returns the same bits:
  *
  *  - compiled with -ffp-contract=off (no fused multiply-add) and -fno-builtin (cos and
  *    sin of one angle are not merged into one sincos call);
- *  - cos, sin, atan2, acos and sqrt are the C library's, which Python's math module calls;
- *    math.hypot is Python's own algorithm, so it is called through Python;
+ *  - cos, sin, atan2, acos, sqrt and expm1 are the C library's, which Python's math
+ *    module calls; math.hypot is Python's own algorithm, so it is called through Python;
  *  - round() is nearbyint (both round half to even), and an integer-valued result that
- *    is -0.0 is made +0.0, as Python's int 0 would be.
+ *    is -0.0 is made +0.0, as Python's int 0 would be; max(a, b) and min(a, b) keep a
+ *    unless b is greater (smaller), as Python's do.
  *
- * Anything the Python function would treat otherwise (an input that is not finite, a
- * sequence of another length, an unreachable pose, a pose whose every solution violates
- * the limits) makes the function return None, and robotics/irb2000.py runs its Python
- * code, which raises or answers as it always did. The constants come from irb2000.py
- * (configure), so that they are written once.
+ * Anything the Python function would treat otherwise (a value that is not a finite
+ * float, a sequence of another length, an unreachable pose, a pose whose every solution
+ * violates the limits, a zero quaternion) makes the function return None, and the Python
+ * code runs, which raises or answers as it always did. The constants come from the
+ * Python modules (configure_irb2000, configure_irb6), so that they are written once.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
 
-#define VERSION 1
+#define VERSION 3
 
 static double A2, A3, D1, D4, TOOL_ROT, WCP_TO_TCP, A2_SQ, L3, L3_SQ, TWO_A2_L3, BETA3;
 static double HALF_PI, PI_, TWO_PI, CT, ST, ARM_TOL, WRIST_TOL, LIMIT_SLACK, SIGMA_SHIFT;
@@ -107,6 +117,20 @@ static int finite_args(PyObject *const *args, Py_ssize_t n, double *out)
     return 1;
 }
 
+/* Exactly n exact floats (any values) from a list or tuple; 0 (no exception) otherwise. */
+static int float_seq(PyObject *seq, Py_ssize_t n, double *out)
+{
+    if (!(PyList_CheckExact(seq) || PyTuple_CheckExact(seq)) || PySequence_Fast_GET_SIZE(seq) != n)
+        return 0;
+    PyObject *const *items = PySequence_Fast_ITEMS(seq);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyFloat_CheckExact(items[i]))
+            return 0;
+        out[i] = PyFloat_AS_DOUBLE(items[i]);
+    }
+    return 1;
+}
+
 /* Exactly n finite floats from a list or tuple; 0 (no exception) otherwise. */
 static int finite_seq(PyObject *seq, Py_ssize_t n, double *out)
 {
@@ -150,7 +174,7 @@ static PyObject *float_list(const double *v, Py_ssize_t n)
 static int check_configured(void)
 {
     if (!configured)
-        PyErr_SetString(PyExc_RuntimeError, "robotics._irb2000: configure() not called");
+        PyErr_SetString(PyExc_RuntimeError, "robotics._kernels: configure_irb2000() not called");
     return configured;
 }
 
@@ -554,15 +578,15 @@ static int get_constant(PyObject *dict, const char *name, double *out)
 {
     PyObject *v = PyDict_GetItemString(dict, name); /* borrowed */
     if (v == NULL) {
-        PyErr_Format(PyExc_KeyError, "robotics._irb2000.configure: constant %s missing", name);
+        PyErr_Format(PyExc_KeyError, "robotics._kernels: constant %s missing", name);
         return 0;
     }
     *out = PyFloat_AsDouble(v);
     return !PyErr_Occurred();
 }
 
-/* configure(constants, hypot): the constants of irb2000.py by name, and math.hypot. */
-static PyObject *configure(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+/* configure_irb2000(constants, hypot): the constants of irb2000.py by name, and math.hypot. */
+static PyObject *configure_irb2000(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     static const char *names[] = {"A2", "A3", "D1", "D4", "TOOL_ROT", "WCP_TO_TCP", "A2_SQ",
                                   "L3", "L3_SQ", "TWO_A2_L3", "BETA3", "HALF_PI", "PI",
@@ -572,7 +596,7 @@ static PyObject *configure(PyObject *self, PyObject *const *args, Py_ssize_t nar
                        &TWO_A2_L3, &BETA3, &HALF_PI, &PI_, &TWO_PI, &CT, &ST, &ARM_TOL,
                        &WRIST_TOL, &LIMIT_SLACK, &SIGMA_SHIFT};
     if (nargs != 2 || !PyDict_Check(args[0]) || !PyCallable_Check(args[1])) {
-        PyErr_SetString(PyExc_TypeError, "configure(constants: dict, hypot)");
+        PyErr_SetString(PyExc_TypeError, "configure_irb2000(constants: dict, hypot)");
         return NULL;
     }
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
@@ -583,9 +607,296 @@ static PyObject *configure(PyObject *self, PyObject *const *args, Py_ssize_t nar
     Py_RETURN_NONE;
 }
 
+/* ---------------------------------------------------------------- robotics/irb6.py */
+
+static double I6_L1, I6_L3, I6_L4, I6_BASE_HEIGHT, I6_J23, I6_LOWER[5], I6_UPPER[5];
+static int irb6_configured;
+
+/* configure_irb6(constants): L1, L3, L4, BASE_HEIGHT, J23_LIMIT, LOWER, UPPER (5 each). */
+static PyObject *configure_irb6(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *names[] = {"L1", "L3", "L4", "BASE_HEIGHT", "J23_LIMIT"};
+    double *slots[] = {&I6_L1, &I6_L3, &I6_L4, &I6_BASE_HEIGHT, &I6_J23};
+    if (nargs != 1 || !PyDict_Check(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "configure_irb6(constants: dict)");
+        return NULL;
+    }
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!get_constant(args[0], names[i], slots[i]))
+            return NULL;
+    PyObject *lo = PyDict_GetItemString(args[0], "LOWER"), *hi = PyDict_GetItemString(args[0], "UPPER");
+    if (lo == NULL || hi == NULL || !float_seq(lo, 5, I6_LOWER) || !float_seq(hi, 5, I6_UPPER)) {
+        PyErr_SetString(PyExc_ValueError, "configure_irb6: LOWER and UPPER must be 5 floats each");
+        return NULL;
+    }
+    irb6_configured = 1;
+    Py_RETURN_NONE;
+}
+
+/* irb6_rows(q, xi, check): fk_rows's 12 floats for q a list of 5 finite floats and
+ * xi = FLANGE + tool_length; None when Python's code has to answer (another q, or a joint
+ * outside the limits of _check_limits when check is true: it raises). */
+static PyObject *irb6_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q[5], xi;
+    if (!irb6_configured) {
+        PyErr_SetString(PyExc_RuntimeError, "robotics._kernels: configure_irb6() not called");
+        return NULL;
+    }
+    if (nargs != 3 || !PyList_CheckExact(args[0]) || !finite_seq(args[0], 5, q) ||
+        !finite_args(args + 1, 1, &xi))
+        Py_RETURN_NONE;
+    int check = PyObject_IsTrue(args[2]);
+    if (check < 0)
+        return NULL;
+    if (check) {
+        for (int i = 0; i < 5; i++)
+            if (!(I6_LOWER[i] <= q[i] && q[i] <= I6_UPPER[i]))
+                Py_RETURN_NONE;
+        double d23 = q[1] - q[2];
+        if (!(-I6_J23 <= d23 && d23 <= I6_J23))
+            Py_RETURN_NONE;
+    }
+    double radial = I6_L3 * sin(q[1]) + I6_L4 * cos(q[2]) + xi * cos(q[3]);
+    double z = I6_BASE_HEIGHT + I6_L1 + I6_L3 * cos(q[1]) - I6_L4 * sin(q[2]) - xi * sin(q[3]);
+    /* _orientation_rows(q1, q4, q5) */
+    double c1 = cos(q[0]), s1 = sin(q[0]), c4 = cos(q[3]), s4 = sin(q[3]);
+    double c5 = cos(q[4]), s5 = sin(q[4]);
+    double c11 = c4, c12 = s4 * s5, c13 = s4 * c5;
+    double c22 = c5, c23 = -s5;
+    double c31 = -s4, c32 = c4 * s5, c33 = c4 * c5;
+    double rows[12] = {c1 * c11, c1 * c12 - s1 * c22, c1 * c13 - s1 * c23, cos(q[0]) * radial,
+                       s1 * c11, s1 * c12 + c1 * c22, s1 * c13 + c1 * c23, sin(q[0]) * radial,
+                       c31, c32, c33, z};
+    return float_tuple(rows, 12);
+}
+
+/* -------------------------------------------------------------- robotics/frames.py */
+
+/* quat_from_rows of 9 floats into q[4]. No branch divides by zero: each takes its radicand
+ * from the largest of tr, r11, r22, r33, which makes it at least 1 (so s >= 2 and the
+ * norm >= 0.5) for any finite rows. */
+static void quat_core(const double r[9], double q[4])
+{
+    double r11 = r[0], r12 = r[1], r13 = r[2], r21 = r[3], r22 = r[4], r23 = r[5];
+    double r31 = r[6], r32 = r[7], r33 = r[8];
+    double tr = r11 + r22 + r33, s, a;
+    if (tr >= r11 && tr >= r22 && tr >= r33) {
+        a = 1.0 + tr;
+        s = 2.0 * sqrt(0.0 > a ? 0.0 : a);
+        q[0] = 0.25 * s; q[1] = (r32 - r23) / s; q[2] = (r13 - r31) / s; q[3] = (r21 - r12) / s;
+    } else if (r11 >= r22 && r11 >= r33) {
+        a = 1.0 + r11 - r22 - r33;
+        s = 2.0 * sqrt(0.0 > a ? 0.0 : a);
+        q[0] = (r32 - r23) / s; q[1] = 0.25 * s; q[2] = (r12 + r21) / s; q[3] = (r13 + r31) / s;
+    } else if (r22 >= r33) {
+        a = 1.0 + r22 - r11 - r33;
+        s = 2.0 * sqrt(0.0 > a ? 0.0 : a);
+        q[0] = (r13 - r31) / s; q[1] = (r12 + r21) / s; q[2] = 0.25 * s; q[3] = (r23 + r32) / s;
+    } else {
+        a = 1.0 + r33 - r11 - r22;
+        s = 2.0 * sqrt(0.0 > a ? 0.0 : a);
+        q[0] = (r21 - r12) / s; q[1] = (r13 + r31) / s; q[2] = (r23 + r32) / s; q[3] = 0.25 * s;
+    }
+    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (int i = 0; i < 4; i++)
+        q[i] = q[i] / n;
+    if (q[0] < 0.0)
+        for (int i = 0; i < 4; i++)
+            q[i] = -q[i];
+}
+
+/* quat_from_rows(rot): the (w, x, y, z) of 9 finite floats, or None. */
+static PyObject *quat_from_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double r[9], q[4];
+    if (nargs != 1 || !finite_seq(args[0], 9, r))
+        Py_RETURN_NONE;
+    quat_core(r, q);
+    return float_tuple(q, 4);
+}
+
+/* rows_from_quat of v[4] into r[9]; 0 for a quaternion of zero norm. */
+static int rows_core(const double v[4], double r[9])
+{
+    double w = v[0], x = v[1], y = v[2], z = v[3];
+    double n = sqrt(w * w + x * x + y * y + z * z);
+    if (!(n > 1e-12))
+        return 0;
+    w = w / n; x = x / n; y = y / n; z = z / n;
+    double m[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                   2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                   2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)};
+    memcpy(r, m, sizeof m);
+    return 1;
+}
+
+/* rows_from_quat(q): the 9 rows of 4 finite floats, or None (another q, or a quaternion of
+ * zero norm: Python's RoboticsError). */
+static PyObject *rows_from_quat(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double v[4], r[9];
+    if (nargs != 1 || !finite_seq(args[0], 4, v) || !rows_core(v, r))
+        Py_RETURN_NONE;
+    return float_tuple(r, 9);
+}
+
+/* -------------------------------------------------------------- robotics/wrench.py */
+
+/* beam_displacement(p6, quat6, p2000, quat2000, base_p, base_yaw, beam_length, grasp):
+ * (dX, tcp_rotation) of beam_displacement_floats, or None (a value that is not a finite
+ * float, a quaternion of zero norm). */
+static PyObject *beam_displacement(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double p6[3], q6[4], p2[3], q2[4], bp[3], yl[2], g[9], a[9], t[9];
+    if (nargs != 8 || !finite_seq(args[0], 3, p6) || !finite_seq(args[1], 4, q6) ||
+        !finite_seq(args[2], 3, p2) || !finite_seq(args[3], 4, q2) ||
+        !finite_seq(args[4], 3, bp) || !finite_args(args + 5, 2, yl) ||
+        !finite_seq(args[7], 9, g) || !rows_core(q6, a) || !rows_core(q2, t))
+        Py_RETURN_NONE;
+    double a11 = a[0], a12 = a[1], a13 = a[2], a21 = a[3], a22 = a[4], a23 = a[5];
+    double a31 = a[6], a32 = a[7], a33 = a[8];
+    double g11 = g[0], g12 = g[1], g13 = g[2], g21 = g[3], g22 = g[4], g23 = g[5];
+    double g31 = g[6], g32 = g[7], g33 = g[8];
+    double length = yl[1];
+    double e11 = a11 * g11 + a12 * g21 + a13 * g31, e12 = a11 * g12 + a12 * g22 + a13 * g32;
+    double e13 = a11 * g13 + a12 * g23 + a13 * g33;
+    double e21 = a21 * g11 + a22 * g21 + a23 * g31, e22 = a21 * g12 + a22 * g22 + a23 * g32;
+    double e23 = a21 * g13 + a22 * g23 + a23 * g33;
+    double e31 = a31 * g11 + a32 * g21 + a33 * g31, e32 = a31 * g12 + a32 * g22 + a33 * g32;
+    double e33 = a31 * g13 + a32 * g23 + a33 * g33;
+    double ex = p6[0] + length * a11, ey = p6[1] + length * a21, ez = p6[2] + length * a31;
+    double c = cos(yl[0]), sn = sin(yl[0]);
+    double dx = ex - bp[0], dy = ey - bp[1], dz = ez - bp[2];
+    /* The beam end in the IRB 2000 base frame, and contact_displacement_floats against the
+     * TCP (t, p2) there. */
+    double b11 = c * e11 + sn * e21, b12 = c * e12 + sn * e22, b13 = c * e13 + sn * e23;
+    double bx = c * dx + sn * dy;
+    double b21 = -sn * e11 + c * e21, b22 = -sn * e12 + c * e22, b23 = -sn * e13 + c * e23;
+    double by = -sn * dx + c * dy;
+    double b31 = e31, b32 = e32, b33 = e33, bz = dz;
+    double t11 = t[0], t12 = t[1], t13 = t[2], t21 = t[3], t22 = t[4], t23 = t[5];
+    double t31 = t[6], t32 = t[7], t33 = t[8];
+    double ux = bx - p2[0], uy = by - p2[1], uz = bz - p2[2];
+    double rel[9] = {t11 * b11 + t21 * b21 + t31 * b31, t11 * b12 + t21 * b22 + t31 * b32,
+                     t11 * b13 + t21 * b23 + t31 * b33, t12 * b11 + t22 * b21 + t32 * b31,
+                     t12 * b12 + t22 * b22 + t32 * b32, t12 * b13 + t22 * b23 + t32 * b33,
+                     t13 * b11 + t23 * b21 + t33 * b31, t13 * b12 + t23 * b22 + t33 * b32,
+                     t13 * b13 + t23 * b23 + t33 * b33};
+    double dX[6] = {t11 * ux + t21 * uy + t31 * uz, t12 * ux + t22 * uy + t32 * uz,
+                    t13 * ux + t23 * uy + t33 * uz, 0.0, 0.0, 0.0};
+    /* rotvec_from_rows(rel) of robotics/frames.py */
+    double q[4];
+    quat_core(rel, q);
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    double sv = sqrt(x * x + y * y + z * z);
+    if (sv < 1e-15) {
+        dX[3] = 2.0 * x; dX[4] = 2.0 * y; dX[5] = 2.0 * z;
+    } else {
+        double f = 2.0 * atan2(sv, w) / sv;
+        dX[3] = x * f; dX[4] = y * f; dX[5] = z * f;
+    }
+    PyObject *d = float_list(dX, 6), *r = NULL, *out = NULL;
+    if (d != NULL && (r = float_tuple(t, 9)) != NULL)
+        out = PyTuple_Pack(2, d, r);
+    Py_XDECREF(d);
+    Py_XDECREF(r);
+    return out;
+}
+
+/* --------------------------------------------------------------- robotics/plant.py */
+
+#define MAX_JOINTS 16
+
+/* A list or tuple of exact floats (any values) and its length, at most MAX_JOINTS; -1
+ * otherwise. */
+static Py_ssize_t floats_any(PyObject *seq, double *out)
+{
+    if (!(PyList_CheckExact(seq) || PyTuple_CheckExact(seq)))
+        return -1;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    if (n > MAX_JOINTS || !float_seq(seq, n, out))
+        return -1;
+    return n;
+}
+
+/* first_order_step(q, q_ref, qd_ref, T, factors): (q_next, qd_next), or None (sequences
+ * of different lengths or not of floats: Python's zip(strict=True) raises or converts). */
+static PyObject *first_order_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q[MAX_JOINTS], r[MAX_JOINTS], v[MAX_JOINTS], t[MAX_JOINTS], a[MAX_JOINTS];
+    double q1[MAX_JOINTS], qd1[MAX_JOINTS];
+    if (nargs != 5)
+        Py_RETURN_NONE;
+    Py_ssize_t n = floats_any(args[0], q);
+    if (n < 0 || floats_any(args[1], r) != n || floats_any(args[2], v) != n ||
+        floats_any(args[3], t) != n || floats_any(args[4], a) != n)
+        Py_RETURN_NONE;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (t[i] == 0.0) /* Python's ZeroDivisionError */
+            Py_RETURN_NONE;
+        double x_ss = r[i] + t[i] * v[i];
+        q1[i] = q[i] + (x_ss - q[i]) * a[i];
+        qd1[i] = v[i] + (r[i] - q1[i]) / t[i];
+    }
+    PyObject *x = float_list(q1, n), *y = NULL, *out = NULL;
+    if (x != NULL && (y = float_list(qd1, n)) != NULL)
+        out = PyTuple_Pack(2, x, y);
+    Py_XDECREF(x);
+    Py_XDECREF(y);
+    return out;
+}
+
+/* saturate(q, qd, lower, upper): (q_sat, qd_sat, at_stop), or None. */
+static PyObject *saturate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q[MAX_JOINTS], v[MAX_JOINTS], lo[MAX_JOINTS], hi[MAX_JOINTS];
+    double qs[MAX_JOINTS], vs[MAX_JOINTS];
+    int stop[MAX_JOINTS];
+    if (nargs != 4)
+        Py_RETURN_NONE;
+    Py_ssize_t n = floats_any(args[0], q);
+    if (n < 0 || floats_any(args[1], v) != n || floats_any(args[2], lo) != n ||
+        floats_any(args[3], hi) != n)
+        Py_RETURN_NONE;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        int below = q[i] < lo[i], above = q[i] > hi[i];
+        qs[i] = below ? lo[i] : above ? hi[i] : q[i];
+        vs[i] = (below && v[i] < 0.0) || (above && v[i] > 0.0) ? 0.0 : v[i];
+        stop[i] = below || above;
+    }
+    PyObject *x = float_list(qs, n), *y = float_list(vs, n), *z = PyList_New(n), *out = NULL;
+    if (x != NULL && y != NULL && z != NULL) {
+        for (Py_ssize_t i = 0; i < n; i++)
+            PyList_SET_ITEM(z, i, Py_NewRef(stop[i] ? Py_True : Py_False));
+        out = PyTuple_Pack(3, x, y, z);
+    }
+    Py_XDECREF(x);
+    Py_XDECREF(y);
+    Py_XDECREF(z);
+    return out;
+}
+
 static PyMethodDef methods[] = {
-    {"configure", (PyCFunction)(void (*)(void))configure, METH_FASTCALL,
-     "configure(constants, hypot): the constants of robotics.irb2000 and math.hypot."},
+    {"configure_irb2000", (PyCFunction)(void (*)(void))configure_irb2000, METH_FASTCALL,
+     "configure_irb2000(constants, hypot): the constants of robotics.irb2000, math.hypot."},
+    {"configure_irb6", (PyCFunction)(void (*)(void))configure_irb6, METH_FASTCALL,
+     "configure_irb6(constants): the constants of robotics.irb6."},
+    {"irb6_rows", (PyCFunction)(void (*)(void))irb6_rows, METH_FASTCALL,
+     "irb6_rows(q, xi, check): robotics.irb6.fk_rows with xi = FLANGE + tool_length, "
+     "or None."},
+    {"quat_from_rows", (PyCFunction)(void (*)(void))quat_from_rows, METH_FASTCALL,
+     "quat_from_rows(rot): robotics.frames.quat_from_rows, or None."},
+    {"rows_from_quat", (PyCFunction)(void (*)(void))rows_from_quat, METH_FASTCALL,
+     "rows_from_quat(q): robotics.frames.rows_from_quat, or None."},
+    {"beam_displacement", (PyCFunction)(void (*)(void))beam_displacement, METH_FASTCALL,
+     "beam_displacement(p6, quat6, p2000, quat2000, base_p, base_yaw, beam_length, grasp): "
+     "robotics.wrench.beam_displacement_floats, or None."},
+    {"first_order_step", (PyCFunction)(void (*)(void))first_order_step, METH_FASTCALL,
+     "first_order_step(q, q_ref, qd_ref, T, factors): "
+     "robotics.plant.first_order_step_floats, or None."},
+    {"saturate", (PyCFunction)(void (*)(void))saturate, METH_FASTCALL,
+     "saturate(q, qd, lower, upper): robotics.plant.saturate_floats, or None."},
     {"rows_at", (PyCFunction)(void (*)(void))rows_at, METH_FASTCALL,
      "rows_at(q1, ..., q6, offset): robotics.irb2000._rows_at, or None."},
     {"joint_rates", (PyCFunction)(void (*)(void))joint_rates, METH_FASTCALL,
@@ -599,11 +910,12 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_irb2000",
-    "The per-step IRB 2000 kinematics of robotics.irb2000 in C (the same bits).", -1, methods,
+    PyModuleDef_HEAD_INIT, "_kernels",
+    "The FMUs' per-step kernels of robotics in C (the same bits; see robotics.compiled).", -1,
+    methods,
 };
 
-PyMODINIT_FUNC PyInit__irb2000(void)
+PyMODINIT_FUNC PyInit__kernels(void)
 {
     PyObject *m = PyModule_Create(&module);
     if (m != NULL && PyModule_AddIntConstant(m, "VERSION", VERSION) < 0) {
