@@ -9,11 +9,13 @@ steps of 1 ms), and prints the difference per step: the stepping loop's instruct
 every FMU's included, without what both runs do (the interpreter's start, imports,
 loading, instantiation, initialization). It does so with the C step
 (``orchestrator.native``; the child checks that it ran) and with the Python loop, and
-prints their ratio; then, for the C step, where a step's instructions go: inside each
+prints their ratio; then with the C step and the FMUs' kernels in Python
+(``ROBOTICS_PURE_PYTHON=1``, :mod:`robotics.compiled`; the child checks which ran), and
+that ratio; then, for the C step, where a step's instructions go: inside each
 kind of FMI call (``callgrind_annotate --inclusive=yes``) and by code (the interpreter,
-the FMU binaries, ctypes, numpy, the C library). Callgrind runs the code some 50 times
-slower: about a minute in all. A per-step figure depends a little on the run's length
-(the first steps differ), so compare figures of the same ``--stop-time``.
+the FMU binaries, the compiled kernels, ctypes, numpy, the C library). Callgrind runs the
+code some 50 times slower: about two minutes in all. A per-step figure depends a little on
+the run's length (the first steps differ), so compare figures of the same ``--stop-time``.
 
 Run: ``.venv/bin/python bench/bench_instructions.py [--ssd admittance_fref0_pulse.ssd]``.
 Needs ``valgrind`` on the PATH (Debian: ``apt install valgrind``); without it, it says so
@@ -38,7 +40,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: The child: one run, with the C step (checked to run) or with the Python loop.
+#: The child: one run, with the C step (checked to run) or with the Python loop; with the
+#: FMUs' compiled kernels (checked to run) or, in mode "pure", with their Python code.
 CHILD = """
 import sys, warnings
 from orchestrator import master, native
@@ -56,8 +59,13 @@ else:
     master.Master._native_step = lambda self, ports, **o: built.append(plan(self, ports, **o)) \\
         or built[-1]
 run(ssp, ssd=ssd, stop_time=stop, step_size=1e-3)
-if mode == "c" and (not built or built[-1] is None):
+if mode != "python" and (not built or built[-1] is None):
     sys.exit("the run did not step with the C step")
+kernels = getattr(sys.modules.get("robotics.irb2000"), "_C", None)
+if mode == "c" and kernels is None:
+    sys.exit("the FMUs did not use the compiled kernels (robotics._kernels): pip install -e .")
+if mode == "pure" and kernels is not None:
+    sys.exit("the FMUs used the compiled kernels although ROBOTICS_PURE_PYTHON=1")
 from orchestrator.process import exit_process
 exit_process(0)
 """
@@ -72,6 +80,7 @@ DETERMINISTIC = {"PYTHONPATH": str(REPO), "OPENBLAS_NUM_THREADS": "1", "PYTHONHA
 GROUPS = (("the Python interpreter", re.compile(r"^(python3[.\d]*|libpython.*)$")),
           ("ctypes and libffi", re.compile(r"^(_ctypes\..*|libffi\..*)$")),
           ("numpy", re.compile(r"^_multiarray_umath\..*$")),
+          ("the FMUs' compiled kernels", re.compile(r"^_kernels\..*$")),
           ("the C and math libraries", re.compile(r"^(libc|libm)\.so.*$")))
 
 
@@ -81,7 +90,9 @@ def callgrind(ssp: Path, ssd: str, stop: float, mode: str, out: Path) -> int:
     done = subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
          sys.executable, "-c", CHILD, str(ssp), ssd, repr(stop), mode],
-        cwd=REPO, capture_output=True, text=True, env={**os.environ, **DETERMINISTIC})
+        cwd=REPO, capture_output=True, text=True,
+        env={**os.environ, **DETERMINISTIC,
+             "ROBOTICS_PURE_PYTHON": "1" if mode == "pure" else ""})
     found = re.search(r"Collected : (\d+)", done.stderr)
     if done.returncode != 0 or found is None:
         raise RuntimeError(f"the {mode} run of {ssd} under callgrind failed "
@@ -163,16 +174,18 @@ def main(argv: list[str] | None = None) -> int:
           f"per step: (run of {steps} steps - run of 1 step) / {steps - 1}")
     per_step = {}
     with tempfile.TemporaryDirectory(prefix="bench_instructions_") as tmp:
-        for mode, label in (("c", "C step (orchestrator.native)"), ("python", "Python loop")):
+        for mode, label in (("c", "C step (orchestrator.native)"), ("python", "Python loop"),
+                            ("pure", "C step, the FMUs' Python kernels")):
             profiles = (Path(tmp) / f"{mode}.short", Path(tmp) / f"{mode}.long")
             short = callgrind(ssp, args.ssd, 1e-3, mode, profiles[0])
             long = callgrind(ssp, args.ssd, args.stop_time, mode, profiles[1])
             per_step[mode] = (long - short) / (steps - 1)
-            print(f"  {label:30s} {per_step[mode] / 1e3:9.1f}k a step   (a 1-step run: "
+            print(f"  {label:32s} {per_step[mode] / 1e3:9.1f}k a step   (a 1-step run: "
                   f"{short / 1e6:,.0f} M, the interpreter's start included)")
             if mode == "c":
                 split_lines = split(*profiles, steps - 1)
-        print(f"  C step / Python loop: {per_step['c'] / per_step['python']:.3f}")
+        print(f"  C step / Python loop: {per_step['c'] / per_step['python']:.3f}; compiled "
+              f"kernels / their Python code: {per_step['c'] / per_step['pure']:.3f}")
         print("\n".join(split_lines))
     return 0
 
