@@ -51,7 +51,8 @@ experiment (:data:`scenarios.experiments.STOP_TIME`):
   The timers around every call make these runs step with the Python loop (the C step of
   :mod:`orchestrator.native` has no timers): the orchestrator's share is the Python
   loop's, which the C step cuts (``bench/bench_instructions.py`` counts both).
-  Then the plain-float ``robotics`` kernels one step needs (:func:`kernel_floor`), and
+  Then the plain-float ``robotics`` kernels one step needs (:func:`kernel_floor`; compiled
+  unless ``ROBOTICS_PURE_PYTHON=1``, :mod:`robotics.compiled`, and the FMUs' the same), and
   the best real-time factor that FMI calls + orchestrator + kernels leave, against the
   10x target.
 
@@ -574,14 +575,17 @@ def floor_split(ssp: Path, stop: float, repeats: int) -> str:
                      f"{(t - idle['inside'][comp]) * us:6.1f} us/step")
     kernels = kernel_floor()
     k_total = sum(t for _, t in kernels)
-    lines.append("  plain-float robotics kernels of one step, without FMU plumbing "
-                 f"(first trajectory sample): {k_total:.1f} us")
+    from robotics import compiled  # what this process's kernels are
+
+    how = "compiled" if compiled.module() is not None else "in Python"
+    lines.append(f"  robotics kernels of one step ({how}, robotics.compiled), without FMU "
+                 f"plumbing (first trajectory sample): {k_total:.1f} us")
     lines += [f"    {label:26s} {t:6.1f} us" for label, t in kernels]
     floor = fmi + idle_own + k_total
     lines += [f"  10x real time allows {budget:.0f} us/step after the set-up; FMI calls + "
               f"orchestrator + kernels alone take {floor:.0f} us/step "
               f"(at best {stop / (real['setup'] + floor * n * 1e-6):.1f}x real time with "
-              "Python kernels behind pythonfmu)"]
+              f"these kernels behind pythonfmu)"]
     return "\n".join(lines)
 
 

@@ -18,6 +18,10 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -235,3 +239,21 @@ def test_the_compiled_kernels_give_the_python_bits(ssp_package, name, monkeypatc
     assert fast.dtype.names == slow.dtype.names and len(fast) == 301
     for column in fast.dtype.names:
         np.testing.assert_array_equal(fast[column], slow[column], err_msg=column)
+
+
+def test_the_fmus_carry_their_compiled_kernels(ssp_package, tmp_path):
+    """Run outside the repository, the FMUs import ``robotics`` from their own resources,
+    and with it the compiled kernels the build bundled beside it."""
+    code = ("import sys\nfrom orchestrator.run import run\n"
+            f"run({str(ssp_package)!r}, 'admittance_fref0_pulse.ssd', stop_time=0.01)\n"
+            "k = sys.modules['robotics.irb2000']\n"
+            "print(k.__file__)\nprint(k._C.__file__ if k._C is not None else None)\n"
+            "from orchestrator.process import exit_process\nexit_process(0)\n")
+    env = {key: v for key, v in os.environ.items()
+           if key not in ("PYTHONPATH", "ROBOTICS_PURE_PYTHON")}
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    module, kernels = done.stdout.split()
+    assert "resources" in Path(module).parts, module  # the FMU's own copy
+    assert kernels != "None" and Path(kernels).parent == Path(module).parent, kernels
