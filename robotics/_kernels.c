@@ -39,14 +39,39 @@ static double HALF_PI, PI_, TWO_PI, CT, ST, ARM_TOL, WRIST_TOL, LIMIT_SLACK, SIG
 static PyObject *py_hypot; /* math.hypot */
 static int configured;
 
-/* Python's round(x) of a float, as a float: half to even, and 0 for -0. */
-static inline double round_even(double x)
+/* The status of a computation: 0 so far so good; DECLINED where Python's code raises
+ * (it runs and says why); ERROR on a Python error (an exception is set). */
+enum { DECLINED = 1, ERROR = -1 };
+
+static inline void decline_unless_finite(double x, int *st)
 {
+    if (!isfinite(x) && *st == 0)
+        *st = DECLINED;
+}
+
+/* Python's round(x) of a float, as a float: half to even, and 0 for -0. Python raises for
+ * an infinity or a NaN: *st says so. */
+static inline double round_even(double x, int *st)
+{
+    decline_unless_finite(x, st);
     return nearbyint(x) + 0.0;
 }
 
-/* Python's math.hypot(x, y); sets *ok = 0 on a Python error. */
-static double hypot_py(double x, double y, int *ok)
+/* Python's math.ceil and math.floor, as floats (they raise as round does). */
+static inline double ceil_int(double x, int *st)
+{
+    decline_unless_finite(x, st);
+    return ceil(x) + 0.0;
+}
+
+static inline double floor_int(double x, int *st)
+{
+    decline_unless_finite(x, st);
+    return floor(x) + 0.0;
+}
+
+/* Python's math.hypot(x, y); *st = ERROR on a Python error. */
+static double hypot_py(double x, double y, int *st)
 {
     PyObject *args[2], *r;
     double v;
@@ -56,11 +81,13 @@ static double hypot_py(double x, double y, int *ok)
     Py_XDECREF(args[0]);
     Py_XDECREF(args[1]);
     if (r == NULL) {
-        *ok = 0;
+        *st = ERROR;
         return 0.0;
     }
     v = PyFloat_AsDouble(r);
     Py_DECREF(r);
+    if (v == -1.0 && PyErr_Occurred())
+        *st = ERROR;
     return v;
 }
 
@@ -274,10 +301,10 @@ static PyObject *joint_rates(PyObject *self, PyObject *const *args, Py_ssize_t n
 
 /* _arm_solutions: up to 4 (t1, t2, t3) in arm[][3]; the count, or 0 when unreachable. */
 static int arm_solutions(double px, double py, double pz, double r13, double r23, double r33,
-                         double arm[4][3], int *ok)
+                         double arm[4][3], int *st)
 {
     double wx = px - WCP_TO_TCP * r13, wy = py - WCP_TO_TCP * r23, wz = pz - WCP_TO_TCP * r33;
-    double r = hypot_py(wx, wy, ok);
+    double r = hypot_py(wx, wy, st);
     double t1 = r < ARM_TOL ? 0.0 : atan2(wy, wx);
     double c1 = cos(t1), s1 = sin(t1);
     double u = c1 * wx + s1 * wy;
@@ -321,7 +348,7 @@ static double residual_t6(double m11, double m21, double m31, double t4, double 
 
 /* _wrist_solutions with near45 = (n4, n6): up to 2 (t4, t5, t6); the count. */
 static int wrist_solutions(double t1, double t3, const double *rot, double n4, double n6,
-                           double wrist[2][3], int *ok)
+                           double wrist[2][3], int *st)
 {
     double r11 = rot[0], r12 = rot[1], r13 = rot[2], r21 = rot[3], r22 = rot[4];
     double r23 = rot[5], r31 = rot[6], r32 = rot[7], r33 = rot[8];
@@ -335,7 +362,7 @@ static int wrist_solutions(double t1, double t3, const double *rot, double n4, d
     double m13 = ax * r13 + ay * r23 + az * r33;
     double m23 = bx * r13 + by * r23 + bz * r33;
     double m33 = cx * r13 + cy * r23 + cz * r33;
-    double s5a = hypot_py(m13, m23, ok);
+    double s5a = hypot_py(m13, m23, st);
     double t5 = atan2(s5a, m33);
     if (s5a < WRIST_TOL) {
         double total, sign;
@@ -347,7 +374,7 @@ static int wrist_solutions(double t1, double t3, const double *rot, double n4, d
             sign = -1.0;
         }
         double target = n4 + sign * n6;
-        total += TWO_PI * round_even((target - total) / TWO_PI);
+        total += TWO_PI * round_even((target - total) / TWO_PI, st);
         double t4 = n4 + 0.5 * (total - target);
         wrist[0][0] = t4;
         wrist[0][1] = t5;
@@ -365,19 +392,21 @@ static int wrist_solutions(double t1, double t3, const double *rot, double n4, d
     return 2;
 }
 
-/* _fit: value + 2 pi k nearest to near within [lo, hi]; 0 when no k fits. */
-static int fit(double value, double near, double lo, double hi, double *out)
+/* _fit: value + 2 pi k nearest to near within [lo, hi]; 0 when no k fits. A NaN makes
+ * *st DECLINED (Python's round raises) before the clamps below, which would turn it into
+ * a limit. */
+static int fit(double value, double near, double lo, double hi, double *out, int *st)
 {
-    double v = value + TWO_PI * round_even((near - value) / TWO_PI);
+    double v = value + TWO_PI * round_even((near - value) / TWO_PI, st);
     if (lo <= v && v <= hi) {
         *out = v;
         return 1;
     }
-    double kmin = ceil((lo - LIMIT_SLACK - value) / TWO_PI) + 0.0;
-    double kmax = floor((hi + LIMIT_SLACK - value) / TWO_PI) + 0.0;
+    double kmin = ceil_int((lo - LIMIT_SLACK - value) / TWO_PI, st);
+    double kmax = floor_int((hi + LIMIT_SLACK - value) / TWO_PI, st);
     if (kmin > kmax)
         return 0;
-    double k = round_even((near - value) / TWO_PI);
+    double k = round_even((near - value) / TWO_PI, st);
     k = k > kmin ? k : kmin; /* min(kmax, max(kmin, k)) */
     k = k < kmax ? k : kmax;
     double x = value + TWO_PI * k;
@@ -387,27 +416,26 @@ static int fit(double value, double near, double lo, double hi, double *out)
 }
 
 /* _nearest of a validated pose (rotation row-major, then position) and near: 1 with the
- * solution in best, 0 when Python's code has to answer, -1 on a Python error. lo and hi
- * are NULL without limits. */
+ * solution in best, 0 when Python's code has to answer (no solution within the limits, or
+ * a round, ceil or floor of an infinity or a NaN, where Python raises), -1 on a Python
+ * error. lo and hi are NULL without limits. */
 static int nearest_core(const double pose[12], const double n[6], const double *lo,
                         const double *hi, double best[6])
 {
-    int ok = 1;
+    int st = 0;
     const double *rot = pose;
     double arm[4][3];
-    int n_arm = arm_solutions(pose[9], pose[10], pose[11], pose[2], pose[5], pose[8], arm, &ok);
-    if (!ok)
-        return -1;
-    if (n_arm == 0)
-        return 0;
+    int n_arm = arm_solutions(pose[9], pose[10], pose[11], pose[2], pose[5], pose[8], arm, &st);
+    if (st != 0 || n_arm == 0)
+        return st == ERROR ? -1 : 0;
     /* order: (gap2, a, w1, w2, w3) sorted by gap2, then a (the list sort of tuples). */
     double gap[4], w[4][3];
     int order[4];
     for (int a = 0; a < n_arm; a++) {
         double d1, d2, d3;
-        w[a][0] = arm[a][0] + TWO_PI * round_even((n[0] - arm[a][0]) / TWO_PI);
-        w[a][1] = arm[a][1] + TWO_PI * round_even((n[1] - arm[a][1]) / TWO_PI);
-        w[a][2] = arm[a][2] + TWO_PI * round_even((n[2] - arm[a][2]) / TWO_PI);
+        w[a][0] = arm[a][0] + TWO_PI * round_even((n[0] - arm[a][0]) / TWO_PI, &st);
+        w[a][1] = arm[a][1] + TWO_PI * round_even((n[1] - arm[a][1]) / TWO_PI, &st);
+        w[a][2] = arm[a][2] + TWO_PI * round_even((n[2] - arm[a][2]) / TWO_PI, &st);
         d1 = w[a][0] - n[0];
         d2 = w[a][1] - n[1];
         d3 = w[a][2] - n[2];
@@ -421,19 +449,20 @@ static int nearest_core(const double pose[12], const double n[6], const double *
     }
     int found = 0, best_a = 0, best_w = 0;
     double best_d = 0.0, best_gap = INFINITY;
-    for (int i = 0; i < n_arm; i++) {
+    for (int i = 0; i < n_arm && st == 0; i++) { /* st != 0: Python raised there */
         int a = order[i];
         double gap2 = gap[a];
         if (sqrt(gap2) - 1e-6 > best_gap)
             break;
         double wrist[2][3];
-        int n_wrist = wrist_solutions(arm[a][0], arm[a][2], rot, n[3], n[5], wrist, &ok);
-        if (!ok)
-            return -1;
+        int n_wrist = wrist_solutions(arm[a][0], arm[a][2], rot, n[3], n[5], wrist, &st);
+        if (st != 0)
+            break;
         for (int k = 0; k < n_wrist; k++) {
             double fitted[6] = {w[a][0], w[a][1], w[a][2], 0.0, 0.0, 0.0};
             for (int j = 0; j < 3; j++)
-                fitted[3 + j] = wrist[k][j] + TWO_PI * round_even((n[3 + j] - wrist[k][j]) / TWO_PI);
+                fitted[3 + j] = wrist[k][j] +
+                                TWO_PI * round_even((n[3 + j] - wrist[k][j]) / TWO_PI, &st);
             double d4 = fitted[3] - n[3], d5 = fitted[4] - n[4], d6 = fitted[5] - n[5];
             double d = gap2 + d4 * d4 + d5 * d5 + d6 * d6;
             if (sqrt(d) - 1e-6 > best_gap)
@@ -448,7 +477,7 @@ static int nearest_core(const double pose[12], const double n[6], const double *
                     int missing = 0;
                     for (int j = 0; j < 6; j++)
                         if (!(lo[j] <= fitted[j] && fitted[j] <= hi[j]) &&
-                            !fit(sol[j], n[j], lo[j], hi[j], &fitted[j]))
+                            !fit(sol[j], n[j], lo[j], hi[j], &fitted[j], &st))
                             missing = 1;
                     if (missing)
                         continue;
@@ -467,7 +496,7 @@ static int nearest_core(const double pose[12], const double n[6], const double *
             }
         }
     }
-    return found;
+    return st == ERROR ? -1 : st == DECLINED ? 0 : found;
 }
 
 /* 6 limits each, or both None (*limited = 0); 0 when Python's code has to answer. */
@@ -499,7 +528,8 @@ static PyObject *nearest(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     return float_list(best, 6);
 }
 
-/* rows_from_rotvec of robotics/frames.py. */
+/* rows_from_rotvec of robotics/frames.py (an angle that overflows, where Python's
+ * math.sin raises, gives NaN rows). */
 static void rows_from_rotvec(double rx, double ry, double rz, double d[9])
 {
     double angle = sqrt(rx * rx + ry * ry + rz * rz);
@@ -550,11 +580,19 @@ static PyObject *joint_references(PyObject *self, PyObject *const *args, Py_ssiz
                        py - (n21 * x[0] + n22 * x[1] + n23 * x[2]),
                        pz - (n31 * x[0] + n32 * x[1] + n33 * x[2])};
     double q_ref[6], rates[6], qd_ref[6];
+    /* A pose or a solution that overflowed (or NaN rows of an angle that did): Python's
+     * code answers (math raises on them). */
+    for (int j = 0; j < 12; j++)
+        if (!isfinite(pose[j]))
+            Py_RETURN_NONE;
     int found = nearest_core(pose, q, limited ? lo : NULL, limited ? hi : NULL, q_ref);
     if (found < 0)
         return NULL;
     if (found == 0)
         Py_RETURN_NONE;
+    for (int j = 0; j < 6; j++)
+        if (!isfinite(q_ref[j]))
+            Py_RETURN_NONE;
     double twist[6] = {-(n11 * r[0] + n12 * r[1] + n13 * r[2]),
                        -(n21 * r[0] + n22 * r[1] + n23 * r[2]),
                        -(n31 * r[0] + n32 * r[1] + n33 * r[2]),
@@ -595,13 +633,17 @@ static PyObject *configure_irb2000(PyObject *self, PyObject *const *args, Py_ssi
     double *slots[] = {&A2, &A3, &D1, &D4, &TOOL_ROT, &WCP_TO_TCP, &A2_SQ, &L3, &L3_SQ,
                        &TWO_A2_L3, &BETA3, &HALF_PI, &PI_, &TWO_PI, &CT, &ST, &ARM_TOL,
                        &WRIST_TOL, &LIMIT_SLACK, &SIGMA_SHIFT};
+    enum { N = sizeof names / sizeof names[0] };
+    double values[N];
     if (nargs != 2 || !PyDict_Check(args[0]) || !PyCallable_Check(args[1])) {
         PyErr_SetString(PyExc_TypeError, "configure_irb2000(constants: dict, hypot)");
         return NULL;
     }
-    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-        if (!get_constant(args[0], names[i], slots[i]))
+    for (size_t i = 0; i < N; i++) /* all read before any is changed */
+        if (!get_constant(args[0], names[i], &values[i]))
             return NULL;
+    for (size_t i = 0; i < N; i++)
+        *slots[i] = values[i];
     Py_XSETREF(py_hypot, Py_NewRef(args[1]));
     configured = 1;
     Py_RETURN_NONE;
@@ -617,18 +659,24 @@ static PyObject *configure_irb6(PyObject *self, PyObject *const *args, Py_ssize_
 {
     static const char *names[] = {"L1", "L3", "L4", "BASE_HEIGHT", "J23_LIMIT"};
     double *slots[] = {&I6_L1, &I6_L3, &I6_L4, &I6_BASE_HEIGHT, &I6_J23};
+    enum { N = sizeof names / sizeof names[0] };
+    double values[N], lower[5], upper[5];
     if (nargs != 1 || !PyDict_Check(args[0])) {
         PyErr_SetString(PyExc_TypeError, "configure_irb6(constants: dict)");
         return NULL;
     }
-    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-        if (!get_constant(args[0], names[i], slots[i]))
+    for (size_t i = 0; i < N; i++) /* all read before any is changed */
+        if (!get_constant(args[0], names[i], &values[i]))
             return NULL;
     PyObject *lo = PyDict_GetItemString(args[0], "LOWER"), *hi = PyDict_GetItemString(args[0], "UPPER");
-    if (lo == NULL || hi == NULL || !float_seq(lo, 5, I6_LOWER) || !float_seq(hi, 5, I6_UPPER)) {
+    if (lo == NULL || hi == NULL || !float_seq(lo, 5, lower) || !float_seq(hi, 5, upper)) {
         PyErr_SetString(PyExc_ValueError, "configure_irb6: LOWER and UPPER must be 5 floats each");
         return NULL;
     }
+    for (size_t i = 0; i < N; i++)
+        *slots[i] = values[i];
+    memcpy(I6_LOWER, lower, sizeof lower);
+    memcpy(I6_UPPER, upper, sizeof upper);
     irb6_configured = 1;
     Py_RETURN_NONE;
 }

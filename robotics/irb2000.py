@@ -1041,12 +1041,21 @@ def _nearest_py(pose, near, limits) -> list[float]:
                 if refit:
                     if None in fitted:
                         continue
-                    d = sum((x - y) * (x - y) for x, y in zip(fitted, near, strict=True))
+                    d = _distance2(fitted, near)
             if best_key is None or (d, a, w) < best_key:
                 best, best_key, best_gap = fitted, (d, a, w), math.sqrt(d)
     if best is not None:
         return best
     return _nearest_exhaustive(pose, near, limits)
+
+
+def _distance2(q, near) -> float:
+    """``sum((a - b)^2)`` added left to right (plain additions, as the compiled kernel does:
+    ``sum()`` of floats compensates its rounding from Python 3.12 on)."""
+    total = 0.0
+    for a, b in zip(q, near, strict=True):
+        total += (a - b) * (a - b)
+    return total
 
 
 def _nearest_exhaustive(pose, near, limits) -> list[float]:
@@ -1059,7 +1068,7 @@ def _nearest_exhaustive(pose, near, limits) -> list[float]:
         )
     best, best_d = None, math.inf
     for s in sols:
-        d = sum((a - b) * (a - b) for a, b in zip(s, near, strict=True))
+        d = _distance2(s, near)
         if d < best_d:
             best, best_d = s, d
     return best

@@ -334,3 +334,33 @@ def test_the_beam_displacement_gives_the_python_bits():
     assert C.beam_displacement(*zero, wrench._GRASP_ROWS) is None
     agree(wrench.beam_displacement_floats, *zero)
     assert isinstance(python(wrench.beam_displacement_floats, *zero), RoboticsError)
+
+
+def test_values_python_raises_on_are_answered_by_python():
+    """Finite inputs so large that Python's math raises inside the function (round of an
+    infinity, sin of an angle that overflowed, ceil of an infinite limit): the module hands
+    them back instead of computing on with infinities and NaNs."""
+    q = [0.1, 0.2, 0.3, 0.5, 0.6, 0.4]
+    cases = [(forcectl.joint_references_floats, q, [0.0] * 6, q, [0.0, 0.0, 0.0, 1e155, 0.0, 0.0],
+              [0.0] * 6)]
+    singular = k.fk_rows([0.1, 0.2, 0.3, 0.0, 0.0, 0.4])  # theta5 = 0: near4 + near6 overflows
+    huge = [0.1, 0.2, 0.3, 1e308, 0.0, 1e308]
+    cases += [(k.ik_rows, singular, huge, None), (k.ik_rows, singular, huge, k.JOINT_LIMITS),
+              (k.ik_rows, k.fk_rows([0.1] * 6), [0.1] * 6, ([-math.inf] * 6, [0.05] * 6))]
+    for function, *args in cases:
+        assert isinstance(python(function, *args), (ValueError, OverflowError)), args
+        agree(function, *args)
+
+
+def test_a_failed_configuration_changes_nothing():
+    code = ("from robotics import irb2000 as k, irb6\n"
+            "before = k.fk_rows([0.1] * 6), irb6.fk_rows([0.1] * 5)\n"
+            "for call in (lambda: k._C.configure_irb2000({'A2': 99.0}, abs),\n"
+            "             lambda: k._C.configure_irb6({'L1': 99.0, 'L3': 1.0, 'L4': 1.0,\n"
+            "                                          'BASE_HEIGHT': 1.0, 'J23_LIMIT': 1.0})):\n"
+            "    try:\n        call()\n    except (KeyError, ValueError) as e:\n"
+            "        print(type(e).__name__)\n"
+            "print(before == (k.fk_rows([0.1] * 6), irb6.fk_rows([0.1] * 5)))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["KeyError", "ValueError", "True"], out
