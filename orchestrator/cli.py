@@ -189,7 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "timed run steps in Python, not with the C step")
     run.add_argument("--no-progress", action="store_true",
                      help="no progress bar (it is shown only when stderr is a terminal)")
-    run.add_argument("--quiet", "-q", action="store_true", help="no summary line")
+    run.add_argument("--quiet", "-q", action="store_true",
+                     help="no summary line (it gives the run's seconds, the seconds of its "
+                          "steps alone and their real-time factor)")
 
     validate = commands.add_parser(
         "validate", help="check a package without instantiating any FMU",
@@ -245,13 +247,14 @@ def _run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     timing = {} if args.timing else None
     log: list[str] = []
+    phases: dict = {}
     try:
         with stop_on_signals():
             run(args.file, ssd=args.ssd, stop_time=args.stop_time, step_size=args.step_size,
                 start_time=args.start_time, algorithm=args.algorithm, loop=args.loop,
                 output=args.output, record=args.record, in_memory=False, progress=progress,
                 jobs=args.jobs, placement=args.place, timing=timing, log=log,
-                **overrides(args))
+                phases=phases, **overrides(args))
         if bar is not None:
             bar.close()
             bar = None
@@ -260,7 +263,8 @@ def _run(args: argparse.Namespace) -> int:
             n = _warning_count(_fmu_warnings(log))
             said = f", {n} FMU warning{'s' * (n != 1)}" if n else ""
             print(f"wrote {args.output} ({args.algorithm}{processes}, "
-                  f"{time.perf_counter() - started:.2f} s{said})", flush=True)
+                  f"{time.perf_counter() - started:.2f} s{stepping_speed(phases)}{said})",
+                  flush=True)
     finally:
         if bar is not None:
             bar.close()
@@ -455,6 +459,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"orchestrator {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def stepping_speed(phases: dict) -> str:
+    """``", stepping 0.55 s = 14.5x real time"`` from the ``phases`` of a run (its steps
+    alone: without the start, the load, the instantiation and the teardown), or ``""``."""
+    step, simulated = phases.get("step", 0.0), phases.get("simulated", 0.0)
+    if not (step > 0.0 and simulated > 0.0):
+        return ""
+    return f", stepping {step:.2f} s = {simulated / step:.1f}x real time"
 
 
 def entry() -> None:

@@ -976,6 +976,11 @@ class Master:
             if self.timing is not None:
                 self.timing["(stepping)"] += perf_counter() - started
 
+    @property
+    def time_reached(self) -> float:
+        """Where the last step of :meth:`simulate` ended, s (its start time before one)."""
+        return self._t_end
+
     def _keep_observer(self, call: Callable) -> Callable:
         spent = self.timing
 

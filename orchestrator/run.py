@@ -27,6 +27,7 @@ import os
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from time import perf_counter
 
 import numpy as np
 
@@ -167,7 +168,8 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                     output: str | Path | None = None, in_memory: bool = True,
                     progress: Callable[[int, int], None] | None = None,
                     tolerance: float = 1e-10, timing: dict | None = None,
-                    log: list[str] | None = None) -> np.ndarray | None:
+                    log: list[str] | None = None,
+                    phases: dict | None = None) -> np.ndarray | None:
     """Run already instantiated slaves; terminate and free them all in any case.
 
     Parameters
@@ -194,6 +196,9 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
         Filled with where the stepping time went (see :func:`run`).
     log : list, optional
         Extended with the FMUs' messages above fmi2OK (see :func:`run`).
+    phases : dict, optional
+        Filled with the seconds of ``initialize``, ``step`` and ``finish``, and the
+        ``simulated`` time (see :func:`run`).
 
     Returns
     -------
@@ -211,6 +216,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
     observers: list = []
     master = None
     memory = MemoryObserver() if in_memory else None
+    clock = _Phases(phases)
     try:
         t0, stop, h, n_steps = resolve_experiment(
             config, start_time, stop_time, step_size,
@@ -225,10 +231,15 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                                      {n: s.model for n, s in slaves.items()})
         for observer in observers:
             observer.start(master.columns, n_steps + 1)
+        clock.start()
         master.initialize(t0, stop)
+        clock.lap("initialize")
         try:
             master.simulate(t0, h, n_steps, observers, progress=progress, end_time=end)
         finally:
+            clock.lap("step")
+            if phases is not None:
+                phases["simulated"] = max(0.0, master.time_reached - t0)
             if timing is not None:
                 timing.update(seconds=dict(master.timing), steps=master.steps_done, process={
                     name: getattr(getattr(s, "worker", None), "index", 0)
@@ -256,7 +267,25 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                         slave.free()
                     except Exception:  # noqa: BLE001 - teardown never masks the error
                         pass
+            clock.lap("finish")
     return memory.result() if memory is not None else None
+
+
+class _Phases:
+    """Seconds of the phases of a run, written into ``into`` (a dict, or None: nothing)."""
+
+    def __init__(self, into: dict | None):
+        self.into = into
+        self.last = perf_counter()
+
+    def start(self) -> None:
+        self.last = perf_counter()
+
+    def lap(self, name: str) -> None:
+        now = perf_counter()
+        if self.into is not None:
+            self.into[name] = self.into.get(name, 0.0) + now - self.last
+        self.last = now
 
 
 def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
@@ -281,7 +310,8 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         parameter_sets: Sequence[str | Path] = (),
         parameters: Mapping[str, object] | None = None, jobs: int = 1,
         placement: Mapping[str, int] | None = None,
-        timing: dict | None = None, log: list[str] | None = None) -> np.ndarray | None:
+        timing: dict | None = None, log: list[str] | None = None,
+        phases: dict | None = None) -> np.ndarray | None:
     """Load, validate, build and run an SSP package.
 
     Parameters
@@ -338,6 +368,15 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         instantiated with logging on (``logging_on``). Then one ``[teardown] ...`` line
         per problem of the teardown (an ``fmi2Terminate`` that failed: the results are
         complete, so it is reported here, not raised).
+    phases : dict, optional
+        Filled (also when the run fails, with the phases it got to) with the wall seconds
+        of ``load`` (the package read, validated, its experiment resolved),
+        ``instantiate`` (the FMUs extracted and instantiated, workers started),
+        ``initialize`` (initialization mode), ``step`` (the steps, the results recorded)
+        and ``finish`` (the CSV completed, the FMUs terminated and freed); and
+        ``simulated``, the model time the steps covered, s (``simulated / step`` is the
+        real-time factor of the stepping). Unlike ``timing`` it adds no timer to the
+        steps: the stepping runs as it does without it.
 
     Returns
     -------
@@ -360,6 +399,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         raise ValueError(f"jobs = {jobs} needs the Jacobi algorithm (Gauss-Seidel steps one "
                          "component after the other)")
     # The workers start up (interpreter, imports) while this process loads the package.
+    clock = _Phases(phases)
     pool = WorkerPool.take(jobs - 1) if jobs > 1 else None
     lease = pool.lease if pool is not None else None
     config = None
@@ -397,13 +437,15 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
             warnings.warn(f"{jobs} processes on {cores} cores: a waiting process keeps its "
                           "core busy, so the processes slow each other down (use at most "
                           f"--jobs {cores})", SspWarning, stacklevel=2)
+        clock.lap("load")
         slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
                              jobs=jobs, placement=where, pool=pool)
+        clock.lap("instantiate")
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,
                                progress=progress, tolerance=tolerance, timing=timing,
-                               log=log)
+                               log=log, phases=phases)
     finally:
         if pool is not None:
             pool.retire(lease)  # kept for a next run, or closed (done when it ran)

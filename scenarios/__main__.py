@@ -44,20 +44,21 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`;
     ``ref_twin``: the result of the same run with F_ref = 0, for the plot's panels of the
     response to the reference. The FMUs' warnings are printed after the run (stderr)."""
-    from orchestrator.cli import print_fmu_warnings
+    from orchestrator.cli import print_fmu_warnings, stepping_speed
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
     t0 = time.perf_counter()
     log: list[str] = []
+    phases: dict = {}
     try:
         result = run(ssp, ssd=exp.ssd, output=csv_path, step_size=step_size,
                      stop_time=stop_time, algorithm=algorithm, jobs=jobs,
-                     placement=ex.placement(jobs, exp.scheme), log=log, **(overrides or {}))
+                     placement=ex.placement(jobs, exp.scheme), log=log, phases=phases,
+                     **(overrides or {}))
     finally:
         print_fmu_warnings(log, exp.name)
     wall = time.perf_counter() - t0
-    sim = float(result["time"][-1] - result["time"][0])
     if len(result) < 2:  # the stop time is the start time: nothing to plot
         (out / f"{exp.name}.png").unlink(missing_ok=True)  # an earlier run's is not this one
         print(f"{exp.name:28s} {wall:6.1f} s wall, no step -> {csv_path} (no plot)")
@@ -68,7 +69,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     if changed:
         title += f"\nchanged: {changed}"
     plot_run(result, title, out / f"{exp.name}.png", pulse, ref_twin)
-    print(f"{exp.name:28s} {wall:6.1f} s wall, {sim / wall:5.1f}x real time -> {csv_path}, "
+    print(f"{exp.name:28s} {wall:6.1f} s wall{stepping_speed(phases)} -> {csv_path}, "
           f"{out / (exp.name + '.png')}")
     return result
 

@@ -475,3 +475,43 @@ def test_fmus_of_two_pythonfmu_versions_share_one_process(tmp_path, test_fmus):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert read_csv(tmp_path / "r.csv")["g2.y"][-1] == 2.0
+
+
+PHASES = ("load", "instantiate", "initialize", "step", "finish")
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_phases_of_a_run_are_timed_without_timers_in_the_steps(tmp_path, test_fmus, jobs,
+                                                                     monkeypatch):
+    from time import perf_counter
+
+    from orchestrator import master as master_module
+
+    built = []
+    original = master_module.Master._native_step
+
+    def spy(self, ports, **options):
+        built.append(original(self, ports, **options))
+        return built[-1]
+    monkeypatch.setattr(master_module.Master, "_native_step", spy)
+    ssp = integrator_chain(tmp_path, test_fmus)
+    phases: dict = {}
+    began = perf_counter()
+    run(ssp, step_size=0.1, stop_time=1.0, output=tmp_path / "r.csv", jobs=jobs,
+        phases=phases)
+    wall = perf_counter() - began
+    assert set(phases) == {*PHASES, "simulated"}
+    assert all(phases[p] >= 0.0 for p in PHASES) and sum(phases[p] for p in PHASES) <= wall
+    assert phases["simulated"] == pytest.approx(1.0, abs=1e-12)
+    assert built and built[-1] is not None  # the steps ran as without phases: the C step
+
+
+def test_the_phases_of_a_failed_run_end_where_it_failed(tmp_path, test_fmus):
+    comps = [("src", "Source", [OUT], [("a", "Real", 1.0)]),
+             ("f", "Fail", [IN, OUT], [("fail_time", "Real", 0.5), ("mode", "Integer", 0)])]
+    ssp = package(tmp_path, test_fmus, comps, [("src.y", "f.u")])
+    phases: dict = {}
+    with pytest.raises(SimulationError):
+        run(ssp, step_size=0.1, stop_time=1.0, phases=phases)
+    assert set(phases) == {*PHASES, "simulated"}
+    assert phases["simulated"] == pytest.approx(0.5, abs=1e-12)  # the step from 0.5 failed
