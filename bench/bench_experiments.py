@@ -65,6 +65,7 @@ import argparse
 import cProfile
 import io
 import json
+import math
 import os
 import platform
 import pstats
@@ -488,18 +489,22 @@ def kernel_floor(repeats: int = 5) -> list[tuple[str, float]]:
     plumbing, no FMI): the best of ``repeats`` rounds of 2000 calls each."""
     import timeit
 
-    from robotics import forcectl, irb6, irb2000, wrench
-    from robotics.frames import quat_from_rows, rows_from_quat
+    from robotics import forcectl, irb6, irb2000, plant, wrench
+    from robotics.frames import quat_from_rows
     from robotics.trajectory import load_table
 
     _, q6s, q_noms, qd_noms = load_table()
     q6, q_nom, qd_nom = q6s[0].tolist(), q_noms[0].tolist(), qd_noms[0].tolist()
     q = [v + 1e-4 for v in q_nom]
     tcp = irb2000.fk_rows(q)
-    end = list(tcp)
-    end[3] += 1e-3
     quat = quat_from_rows(tcp[0:3] + tcp[4:7] + tcp[8:11])
+    r6 = irb6.fk_rows(q6)
+    p6, quat6 = [r6[3], r6[7], r6[11]], list(quat_from_rows(r6[0:3] + r6[4:7] + r6[8:11]))
+    base_p, base_yaw = [1.15, -2.15, 0.0], math.pi / 4
     sensor_tcp = forcectl._T_SENSOR_TCP_ROWS  # the rows BeamContact uses too
+    T = [0.03] * 6
+    factors = plant.first_order_factors(T, STEP_SIZE)
+    lower, upper = irb2000._DEFAULT_LIMIT_LISTS
     gains = forcectl.AdmittanceGains.create()
     f_sensor = [1.0, -2.0, 30.0, 0.5, -0.2, 0.1]
     mass, cog = wrench.EE_MASS, wrench.EE_COG.tolist()
@@ -507,17 +512,21 @@ def kernel_floor(repeats: int = 5) -> list[tuple[str, float]]:
     zero = [0.0] * 6
 
     def plant6():
+        x, xd = plant.first_order_step_floats(q6, q6, [0.0] * 5, T[:5], STEP_SIZE,
+                                              factors[:5])
+        plant.saturate_floats(x, xd, lower[:5], upper[:5])
         r = irb6.fk_rows(q6)
         quat_from_rows(r[0:3] + r[4:7] + r[8:11])
 
     def plant2000():
+        x, xd = plant.first_order_step_floats(q, q_nom, qd_nom, T, STEP_SIZE, factors)
+        plant.saturate_floats(x, xd, lower, upper)
         r = irb2000.fk_rows(q)
         quat_from_rows(r[0:3] + r[4:7] + r[8:11])
 
     def contact():
-        rows_from_quat(quat)
-        rows_from_quat(quat)
-        d = wrench.contact_displacement_floats(end, tcp)
+        d, _ = wrench.beam_displacement_floats(p6, quat6, [tcp[3], tcp[7], tcp[11]],
+                                               list(quat), base_p, base_yaw, 1.0)
         wrench.to_sensor_frame_floats([4000.0 * x for x in d], sensor_tcp)
         wrench.gravity_wrench_sensor_floats(tcp[8:11], mass, cog)
 
@@ -577,7 +586,8 @@ def floor_split(ssp: Path, stop: float, repeats: int) -> str:
     k_total = sum(t for _, t in kernels)
     from robotics import compiled  # what this process's kernels are
 
-    how = "compiled" if compiled.module() is not None else "in Python"
+    how = ("with the compiled kernels where they exist" if compiled.module() is not None
+           else "in Python")
     lines.append(f"  robotics kernels of one step ({how}, robotics.compiled), without FMU "
                  f"plumbing (first trajectory sample): {k_total:.1f} us")
     lines += [f"    {label:26s} {t:6.1f} us" for label, t in kernels]

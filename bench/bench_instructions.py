@@ -10,7 +10,8 @@ every FMU's included, without what both runs do (the interpreter's start, import
 loading, instantiation, initialization). It does so with the C step
 (``orchestrator.native``; the child checks that it ran) and with the Python loop, and
 prints their ratio; then with the C step and the FMUs' kernels in Python
-(``ROBOTICS_PURE_PYTHON=1``, :mod:`robotics.compiled`; the child checks which ran), and
+(``ROBOTICS_PURE_PYTHON=1``, :mod:`robotics.compiled`; the child checks whether the
+FMUs' ``robotics`` loaded the compiled module), and
 that ratio; then, for the C step, where a step's instructions go: inside each
 kind of FMI call (``callgrind_annotate --inclusive=yes``) and by code (the interpreter,
 the FMU binaries, the compiled kernels, ctypes, numpy, the C library). Callgrind runs the

@@ -190,8 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", action="store_true",
                      help="no progress bar (it is shown only when stderr is a terminal)")
     run.add_argument("--quiet", "-q", action="store_true",
-                     help="no summary line (it gives the run's seconds, the seconds of its "
-                          "steps alone and their real-time factor)")
+                     help="no summary line (it gives the simulated time, the run's seconds "
+                          "from its load on and the real-time factor, then those of the steps "
+                          "alone)")
 
     validate = commands.add_parser(
         "validate", help="check a package without instantiating any FMU",
@@ -263,8 +264,7 @@ def _run(args: argparse.Namespace) -> int:
             n = _warning_count(_fmu_warnings(log))
             said = f", {n} FMU warning{'s' * (n != 1)}" if n else ""
             print(f"wrote {args.output} ({args.algorithm}{processes}, "
-                  f"{time.perf_counter() - started:.2f} s{stepping_speed(phases)}{said})",
-                  flush=True)
+                  f"{run_speed(time.perf_counter() - started, phases)}{said})", flush=True)
     finally:
         if bar is not None:
             bar.close()
@@ -461,13 +461,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
-def stepping_speed(phases: dict) -> str:
-    """``", stepping 0.55 s = 14.5x real time"`` from the ``phases`` of a run (its steps
-    alone: without the start, the load, the instantiation and the teardown), or ``""``."""
+def run_speed(wall: float, phases: dict) -> str:
+    """``"8 s in 0.99 s = 8.1x real time, the steps alone 0.64 s = 12.4x"`` from the wall
+    seconds of a run and its ``phases`` (the steps without the load, the instantiation and
+    the teardown), or ``"0.99 s"`` when no step was timed."""
     step, simulated = phases.get("step", 0.0), phases.get("simulated", 0.0)
-    if not (step > 0.0 and simulated > 0.0):
-        return ""
-    return f", stepping {step:.2f} s = {simulated / step:.1f}x real time"
+    if not (step > 0.0 and simulated > 0.0 and wall > 0.0):
+        return f"{wall:.2f} s"
+    return (f"{simulated:g} s in {wall:.2f} s = {simulated / wall:.1f}x real time, the steps "
+            f"alone {step:.2f} s = {simulated / step:.1f}x")
 
 
 def entry() -> None:

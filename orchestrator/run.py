@@ -217,6 +217,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
     master = None
     memory = MemoryObserver() if in_memory else None
     clock = _Phases(phases)
+    clock.enter("initialize")
     try:
         t0, stop, h, n_steps = resolve_experiment(
             config, start_time, stop_time, step_size,
@@ -231,13 +232,11 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                                      {n: s.model for n, s in slaves.items()})
         for observer in observers:
             observer.start(master.columns, n_steps + 1)
-        clock.start()
         master.initialize(t0, stop)
-        clock.lap("initialize")
+        clock.enter("step")
         try:
             master.simulate(t0, h, n_steps, observers, progress=progress, end_time=end)
         finally:
-            clock.lap("step")
             if phases is not None:
                 phases["simulated"] = max(0.0, master.time_reached - t0)
             if timing is not None:
@@ -249,6 +248,7 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
             exc.result = memory.result()
         raise
     finally:
+        clock.enter("finish")
         try:
             for observer in observers:
                 observer.finish()
@@ -267,25 +267,24 @@ def simulate_system(config: SystemConfig, slaves: Mapping[str, Slave], *,
                         slave.free()
                     except Exception:  # noqa: BLE001 - teardown never masks the error
                         pass
-            clock.lap("finish")
+            clock.enter(None)
     return memory.result() if memory is not None else None
 
 
 class _Phases:
-    """Seconds of the phases of a run, written into ``into`` (a dict, or None: nothing)."""
+    """The seconds of a run's phases, added into ``into`` (a dict; None: not timed): each
+    :meth:`enter` ends the phase under way (if any) and begins the next (None: none)."""
 
     def __init__(self, into: dict | None):
         self.into = into
-        self.last = perf_counter()
+        self.name: str | None = None
+        self.since = perf_counter()
 
-    def start(self) -> None:
-        self.last = perf_counter()
-
-    def lap(self, name: str) -> None:
+    def enter(self, name: str | None) -> None:
         now = perf_counter()
-        if self.into is not None:
-            self.into[name] = self.into.get(name, 0.0) + now - self.last
-        self.last = now
+        if self.into is not None and self.name is not None:
+            self.into[self.name] = self.into.get(self.name, 0.0) + now - self.since
+        self.name, self.since = name, now
 
 
 def fmu_messages(slaves: Mapping[str, Slave]) -> list[str]:
@@ -369,14 +368,15 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
         per problem of the teardown (an ``fmi2Terminate`` that failed: the results are
         complete, so it is reported here, not raised).
     phases : dict, optional
-        Filled (also when the run fails, with the phases it got to) with the wall seconds
-        of ``load`` (the package read, validated, its experiment resolved),
-        ``instantiate`` (the FMUs extracted and instantiated, workers started),
-        ``initialize`` (initialization mode), ``step`` (the steps, the results recorded)
-        and ``finish`` (the CSV completed, the FMUs terminated and freed); and
-        ``simulated``, the model time the steps covered, s (``simulated / step`` is the
-        real-time factor of the stepping). Unlike ``timing`` it adds no timer to the
-        steps: the stepping runs as it does without it.
+        Filled with the wall seconds of each phase the run entered, also when it fails
+        (the phase that failed included): ``load`` (the package read and validated, its
+        experiment resolved), ``instantiate`` (the FMUs extracted and instantiated, the
+        workers waited for), ``initialize`` (the master and the recorders set up,
+        initialization mode), ``step`` (the steps, the results recorded) and ``finish``
+        (the CSV completed, the FMUs terminated and freed). And, once the steps began,
+        ``simulated``: the model time they covered, s
+        (``simulated / step`` is the real-time factor of the stepping). Unlike ``timing``
+        it adds no timer to the steps: they run as they do without it.
 
     Returns
     -------
@@ -400,6 +400,7 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
                          "component after the other)")
     # The workers start up (interpreter, imports) while this process loads the package.
     clock = _Phases(phases)
+    clock.enter("load")
     pool = WorkerPool.take(jobs - 1) if jobs > 1 else None
     lease = pool.lease if pool is not None else None
     config = None
@@ -437,16 +438,17 @@ def run(path: str | Path, ssd: str | None = None, stop_time: float | None = None
             warnings.warn(f"{jobs} processes on {cores} cores: a waiting process keeps its "
                           "core busy, so the processes slow each other down (use at most "
                           f"--jobs {cores})", SspWarning, stacklevel=2)
-        clock.lap("load")
+        clock.enter("instantiate")
         slaves = instantiate(config, models, logging_on=logging_on, release_gil=release_gil,
                              jobs=jobs, placement=where, pool=pool)
-        clock.lap("instantiate")
+        clock.enter(None)
         return simulate_system(config, slaves, start_time=start_time, stop_time=stop_time,
                                step_size=step_size, algorithm=algorithm, loop=loop,
                                record=record, output=output, in_memory=in_memory,
                                progress=progress, tolerance=tolerance, timing=timing,
                                log=log, phases=phases)
     finally:
+        clock.enter(None)  # a failed load or instantiation: its seconds so far
         if pool is not None:
             pool.retire(lease)  # kept for a next run, or closed (done when it ran)
         if config is not None:

@@ -11,8 +11,10 @@ bits; the Python function stays the reference, and runs whenever the C one hands
 back (it returns None for anything the Python code treats otherwise: a value that is not
 a finite float, a sequence of another length, a case that raises).
 
-Each of those modules keeps the compiled module in its global ``_C`` (None: the Python
-code runs), so that a test can switch one path off.
+Each of irb2000, irb6, frames, plant and wrench keeps the compiled module in its global
+``_C`` (None: the Python code runs; forcectl uses irb2000's), so that a test can switch
+one path off. ``ROBOTICS_PURE_PYTHON`` is read when those modules are imported: set later
+in a process that has imported them, it changes nothing there.
 """
 
 from __future__ import annotations

@@ -24,7 +24,11 @@ expressions in plain Python floats (``math``), derived from the table with the s
 ``alpha in {0, +-pi/2}``; each is several times faster than the generic 4x4 numpy chain
 (``bench/bench_kinematics.py`` measures both). The generic chain is kept as
 :func:`fk_frames_numpy`, :func:`jacobian_numpy` and :func:`ik_all_numpy`: they are the
-reference implementations the tests compare against and the benchmark's baseline.
+reference implementations the tests compare against and the benchmark's baseline. The
+closed forms that run every step (:func:`_rows_at` behind :func:`fk`, :func:`fk_sensor`,
+:func:`fk_rows`; :func:`_nearest` behind :func:`ik` and
+:func:`ik_rows`; :func:`joint_rates`) also exist in C, with the same bits
+(:mod:`robotics.compiled`).
 """
 
 from __future__ import annotations
@@ -1180,8 +1184,9 @@ def ik_all_numpy(T) -> list[np.ndarray]:
 
 def _compiled():
     """``robotics._kernels`` configured with this module's constants, or None. It makes
-    :func:`_rows_at`, :func:`joint_rates` and :func:`_nearest` (so :func:`fk_rows`,
-    :func:`ik_rows`, :func:`ik` and the controllers' chain) with the same bits."""
+    :func:`_rows_at`, :func:`joint_rates` and :func:`_nearest` (so :func:`fk`,
+    :func:`fk_sensor`, :func:`fk_rows`, :func:`ik`, :func:`ik_rows` and the controllers'
+    chain) with the same bits."""
     kernels = compiled.module()
     if kernels is not None:
         kernels.configure_irb2000({

@@ -315,8 +315,9 @@ def beam_displacement_floats(p6, quat6, p2000, quat2000, base_p, base_yaw: float
 
     The beam end is :func:`beam_end_pose` of the IRB 6 tool pose (world), brought into the
     IRB 2000 base frame ``Rz(base_yaw)^T (R, p - base_p)``; then
-    :func:`contact_displacement_floats` against the TCP pose there. The same numbers as
-    ``contact_displacement(inv(T_world_base) @ beam_end_pose(T6), T_tcp)``.
+    :func:`contact_displacement_floats` against the TCP pose there. The numbers of
+    ``contact_displacement(inv(T_world_base) @ beam_end_pose(T6), T_tcp)`` to rounding
+    (1e-12; the matrix products add in another order).
 
     Parameters
     ----------

@@ -44,7 +44,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     ``jobs``: processes, the components placed by :func:`scenarios.experiments.placement`;
     ``ref_twin``: the result of the same run with F_ref = 0, for the plot's panels of the
     response to the reference. The FMUs' warnings are printed after the run (stderr)."""
-    from orchestrator.cli import print_fmu_warnings, stepping_speed
+    from orchestrator.cli import print_fmu_warnings, run_speed
     from orchestrator.run import run
 
     csv_path = out / f"{exp.name}.csv"
@@ -69,7 +69,7 @@ def run_one(ssp: Path, exp: ex.Experiment, out: Path, step_size: float | None = 
     if changed:
         title += f"\nchanged: {changed}"
     plot_run(result, title, out / f"{exp.name}.png", pulse, ref_twin)
-    print(f"{exp.name:28s} {wall:6.1f} s wall{stepping_speed(phases)} -> {csv_path}, "
+    print(f"{exp.name:28s} {run_speed(wall, phases)} -> {csv_path}, "
           f"{out / (exp.name + '.png')}")
     return result
 

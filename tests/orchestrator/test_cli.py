@@ -14,7 +14,7 @@ import pytest
 import sspwriter as w
 from test_run import IN, OUT, integrator_chain, package
 
-from orchestrator.cli import build_parser, main, stepping_speed
+from orchestrator.cli import build_parser, main, run_speed
 from orchestrator.record import read_csv
 
 
@@ -46,14 +46,15 @@ def test_run_writes_the_csv_and_exits_zero(tmp_path, test_fmus, capsys):
     np.testing.assert_allclose(rows["i2.x"], [0.01 * k * (k + 1) / 2 for k in range(6)],
                                atol=1e-14)
     said = capsys.readouterr().out
-    assert f"wrote {out} (gauss-seidel, " in said and "x real time)" in said
+    assert f"wrote {out} (gauss-seidel, 0.5 s in " in said and "x real time, the steps" in said
 
 
-def test_the_summary_line_gives_the_stepping_speed():
-    # 8 s of model time stepped in 0.5 s; nothing when no step ran or none was timed.
-    assert stepping_speed({"step": 0.5, "simulated": 8.0}) == ", stepping 0.50 s = 16.0x real time"
-    assert stepping_speed({"step": 0.5, "simulated": 0.0}) == ""
-    assert stepping_speed({}) == ""
+def test_the_summary_line_gives_the_run_and_the_steps_speed():
+    # 8 s of model time in 1 s, its steps in 0.5 s; the seconds alone when no step ran.
+    assert run_speed(1.0, {"step": 0.5, "simulated": 8.0}) == \
+        "8 s in 1.00 s = 8.0x real time, the steps alone 0.50 s = 16.0x"
+    assert run_speed(1.0, {"step": 0.5, "simulated": 0.0}) == "1.00 s"
+    assert run_speed(1.0, {}) == "1.00 s"
 
 
 def test_missing_file_is_one_message_without_traceback(tmp_path, capsys):

@@ -14,7 +14,7 @@ import pytest
 import sspwriter as w
 
 from orchestrator import build, parallel
-from orchestrator.errors import SimulationError, SspWarning, SystemStructureError
+from orchestrator.errors import SimulationError, SspError, SspWarning, SystemStructureError
 from orchestrator.record import read_csv
 from orchestrator.run import ExperimentError, run
 
@@ -515,3 +515,8 @@ def test_the_phases_of_a_failed_run_end_where_it_failed(tmp_path, test_fmus):
         run(ssp, step_size=0.1, stop_time=1.0, phases=phases)
     assert set(phases) == {*PHASES, "simulated"}
     assert phases["simulated"] == pytest.approx(0.5, abs=1e-12)  # the step from 0.5 failed
+    # A run that fails before its steps has the phases it entered, the failed one included.
+    phases = {}
+    with pytest.raises(SspError):
+        run(tmp_path / "nothing.ssp", phases=phases)
+    assert set(phases) == {"load"}
