@@ -166,9 +166,10 @@ static int finite_seq(PyObject *seq, Py_ssize_t n, double *out)
     return finite_args(PySequence_Fast_ITEMS(seq), n, out);
 }
 
-static PyObject *float_tuple(const double *v, Py_ssize_t n)
+/* A new list (as_list) or tuple of the n floats v. */
+static PyObject *floats_new(const double *v, Py_ssize_t n, int as_list)
 {
-    PyObject *t = PyTuple_New(n);
+    PyObject *t = as_list ? PyList_New(n) : PyTuple_New(n);
     if (t == NULL)
         return NULL;
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -177,26 +178,16 @@ static PyObject *float_tuple(const double *v, Py_ssize_t n)
             Py_DECREF(t);
             return NULL;
         }
-        PyTuple_SET_ITEM(t, i, f);
+        if (as_list)
+            PyList_SET_ITEM(t, i, f);
+        else
+            PyTuple_SET_ITEM(t, i, f);
     }
     return t;
 }
 
-static PyObject *float_list(const double *v, Py_ssize_t n)
-{
-    PyObject *t = PyList_New(n);
-    if (t == NULL)
-        return NULL;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *f = PyFloat_FromDouble(v[i]);
-        if (f == NULL) {
-            Py_DECREF(t);
-            return NULL;
-        }
-        PyList_SET_ITEM(t, i, f);
-    }
-    return t;
-}
+#define float_tuple(v, n) floats_new((v), (n), 0)
+#define float_list(v, n) floats_new((v), (n), 1)
 
 static int check_configured(void)
 {

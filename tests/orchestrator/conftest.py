@@ -242,3 +242,19 @@ def build_c_fmu(dest: Path) -> Path:
 def c_fmu(tmp_path_factory) -> Path:
     """The C test FMU CCounter (:func:`build_c_fmu`), built once per session."""
     return build_c_fmu(tmp_path_factory.mktemp("testfmus_c"))
+
+
+@pytest.fixture
+def plans(monkeypatch):
+    """Every C step the masters of the test built (None: the Python loop)."""
+    from orchestrator import master as master_module
+
+    built = []
+    original = master_module.Master._native_step
+
+    def spy(self, ports, **options):
+        result = original(self, ports, **options)
+        built.append(result)
+        return result
+    monkeypatch.setattr(master_module.Master, "_native_step", spy)
+    return built

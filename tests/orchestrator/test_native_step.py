@@ -23,20 +23,6 @@ from orchestrator.run import run
 from orchestrator.transfer import GatherSpec, gather_call
 
 
-@pytest.fixture
-def plans(monkeypatch):
-    """Every C step the masters of the test built (None: the Python loop)."""
-    built = []
-    original = master_module.Master._native_step
-
-    def spy(self, ports, **options):
-        result = original(self, ports, **options)
-        built.append(result)
-        return result
-    monkeypatch.setattr(master_module.Master, "_native_step", spy)
-    return built
-
-
 def python_loop(monkeypatch):
     monkeypatch.setattr(master_module.Master, "_native_step", lambda self, ports, **options: None)
 

@@ -482,18 +482,9 @@ PHASES = ("load", "instantiate", "initialize", "step", "finish")
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_the_phases_of_a_run_are_timed_without_timers_in_the_steps(tmp_path, test_fmus, jobs,
-                                                                     monkeypatch):
+                                                                     plans):
     from time import perf_counter
 
-    from orchestrator import master as master_module
-
-    built = []
-    original = master_module.Master._native_step
-
-    def spy(self, ports, **options):
-        built.append(original(self, ports, **options))
-        return built[-1]
-    monkeypatch.setattr(master_module.Master, "_native_step", spy)
     ssp = integrator_chain(tmp_path, test_fmus)
     phases: dict = {}
     began = perf_counter()
@@ -503,7 +494,7 @@ def test_the_phases_of_a_run_are_timed_without_timers_in_the_steps(tmp_path, tes
     assert set(phases) == {*PHASES, "simulated"}
     assert all(phases[p] >= 0.0 for p in PHASES) and sum(phases[p] for p in PHASES) <= wall
     assert phases["simulated"] == pytest.approx(1.0, abs=1e-12)
-    assert built and built[-1] is not None  # the steps ran as without phases: the C step
+    assert plans and plans[-1] is not None  # the steps ran as without phases: the C step
 
 
 def test_the_phases_of_a_failed_run_end_where_it_failed(tmp_path, test_fmus):
