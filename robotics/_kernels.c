@@ -189,6 +189,17 @@ static PyObject *floats_new(const double *v, Py_ssize_t n, int as_list)
 #define float_tuple(v, n) floats_new((v), (n), 0)
 #define float_list(v, n) floats_new((v), (n), 1)
 
+/* (list of the na floats a, list of the nb floats b) */
+static PyObject *two_lists(const double *a, Py_ssize_t na, const double *b, Py_ssize_t nb)
+{
+    PyObject *x = float_list(a, na), *y = NULL, *out = NULL;
+    if (x != NULL && (y = float_list(b, nb)) != NULL)
+        out = PyTuple_Pack(2, x, y);
+    Py_XDECREF(x);
+    Py_XDECREF(y);
+    return out;
+}
+
 static int check_configured(void)
 {
     if (!configured)
@@ -538,21 +549,21 @@ static void rows_from_rotvec(double rx, double ry, double rz, double d[9])
     memcpy(d, r, sizeof r);
 }
 
-/* joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows, singular_tol, lower,
- * upper): robotics.forcectl.joint_references_floats once it has nominal_rows and found
- * x_mod or x_mod_rate not all zero: (q_ref, qd_ref) as two lists, or None when Python's
+/* joint_references(qd_nom, q, x_mod, x_mod_rate, nominal_rows, singular_tol, lower, upper):
+ * robotics.forcectl.joint_references_floats once it has nominal_rows (q_nom is not needed
+ * after them) and found x_mod or x_mod_rate not all zero: (q_ref, qd_ref) as two lists, or None when Python's
  * code has to answer (and also when the Jacobian's structural bound does not pass
  * singular_tol: the SVD and the error are Python's). */
 static PyObject *joint_references(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    double q_nom[6], qd_nom[6], q[6], x[6], r[6], nr[12], lo[6], hi[6], tol;
+    double qd_nom[6], q[6], x[6], r[6], nr[12], lo[6], hi[6], tol;
     int limited;
     if (!check_configured())
         return NULL;
-    if (nargs != 9 || !finite_seq(args[0], 6, q_nom) || !finite_seq(args[1], 6, qd_nom) ||
-        !finite_seq(args[2], 6, q) || !finite_seq(args[3], 6, x) ||
-        !finite_seq(args[4], 6, r) || !finite_seq(args[5], 12, nr) ||
-        !finite_args(args + 6, 1, &tol) || !limits_of(args[7], args[8], lo, hi, &limited))
+    if (nargs != 8 || !finite_seq(args[0], 6, qd_nom) || !finite_seq(args[1], 6, q) ||
+        !finite_seq(args[2], 6, x) || !finite_seq(args[3], 6, r) ||
+        !finite_seq(args[4], 12, nr) || !finite_args(args + 5, 1, &tol) ||
+        !limits_of(args[6], args[7], lo, hi, &limited))
         Py_RETURN_NONE;
     double n11 = nr[0], n12 = nr[1], n13 = nr[2], px = nr[3], n21 = nr[4], n22 = nr[5];
     double n23 = nr[6], py = nr[7], n31 = nr[8], n32 = nr[9], n33 = nr[10], pz = nr[11];
@@ -595,12 +606,7 @@ static PyObject *joint_references(PyObject *self, PyObject *const *args, Py_ssiz
         Py_RETURN_NONE;
     for (int j = 0; j < 6; j++)
         qd_ref[j] = qd_nom[j] + rates[j];
-    PyObject *a = float_list(q_ref, 6), *b = NULL, *t = NULL;
-    if (a != NULL && (b = float_list(qd_ref, 6)) != NULL)
-        t = PyTuple_Pack(2, a, b);
-    Py_XDECREF(a);
-    Py_XDECREF(b);
-    return t;
+    return two_lists(q_ref, 6, qd_ref, 6);
 }
 
 static int get_constant(PyObject *dict, const char *name, double *out)
@@ -878,12 +884,7 @@ static PyObject *first_order_step(PyObject *self, PyObject *const *args, Py_ssiz
         q1[i] = q[i] + (x_ss - q[i]) * a[i];
         qd1[i] = v[i] + (r[i] - q1[i]) / t[i];
     }
-    PyObject *x = float_list(q1, n), *y = NULL, *out = NULL;
-    if (x != NULL && (y = float_list(qd1, n)) != NULL)
-        out = PyTuple_Pack(2, x, y);
-    Py_XDECREF(x);
-    Py_XDECREF(y);
-    return out;
+    return two_lists(q1, n, qd1, n);
 }
 
 /* saturate(q, qd, lower, upper): (q_sat, qd_sat, at_stop), or None. */
@@ -916,35 +917,29 @@ static PyObject *saturate(PyObject *self, PyObject *const *args, Py_ssize_t narg
     return out;
 }
 
+#define METHOD(name, doc) {#name, (PyCFunction)(void (*)(void))name, METH_FASTCALL, doc}
+
 static PyMethodDef methods[] = {
-    {"configure_irb2000", (PyCFunction)(void (*)(void))configure_irb2000, METH_FASTCALL,
-     "configure_irb2000(constants, hypot): the constants of robotics.irb2000, math.hypot."},
-    {"configure_irb6", (PyCFunction)(void (*)(void))configure_irb6, METH_FASTCALL,
-     "configure_irb6(constants): the constants of robotics.irb6."},
-    {"irb6_rows", (PyCFunction)(void (*)(void))irb6_rows, METH_FASTCALL,
-     "irb6_rows(q, xi, check): robotics.irb6.fk_rows with xi = FLANGE + tool_length, "
-     "or None."},
-    {"quat_from_rows", (PyCFunction)(void (*)(void))quat_from_rows, METH_FASTCALL,
-     "quat_from_rows(rot): robotics.frames.quat_from_rows, or None."},
-    {"rows_from_quat", (PyCFunction)(void (*)(void))rows_from_quat, METH_FASTCALL,
-     "rows_from_quat(q): robotics.frames.rows_from_quat, or None."},
-    {"beam_displacement", (PyCFunction)(void (*)(void))beam_displacement, METH_FASTCALL,
-     "beam_displacement(p6, quat6, p2000, quat2000, base_p, base_yaw, beam_length, grasp): "
-     "robotics.wrench.beam_displacement_floats, or None."},
-    {"first_order_step", (PyCFunction)(void (*)(void))first_order_step, METH_FASTCALL,
-     "first_order_step(q, q_ref, qd_ref, T, factors): "
-     "robotics.plant.first_order_step_floats, or None."},
-    {"saturate", (PyCFunction)(void (*)(void))saturate, METH_FASTCALL,
-     "saturate(q, qd, lower, upper): robotics.plant.saturate_floats, or None."},
-    {"rows_at", (PyCFunction)(void (*)(void))rows_at, METH_FASTCALL,
-     "rows_at(q1, ..., q6, offset): robotics.irb2000._rows_at, or None."},
-    {"joint_rates", (PyCFunction)(void (*)(void))joint_rates, METH_FASTCALL,
-     "joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): robotics.irb2000.joint_rates, or None."},
-    {"nearest", (PyCFunction)(void (*)(void))nearest, METH_FASTCALL,
-     "nearest(pose, near, lower, upper): robotics.irb2000._nearest, or None."},
-    {"joint_references", (PyCFunction)(void (*)(void))joint_references, METH_FASTCALL,
-     "joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows, singular_tol, "
-     "lower, upper): robotics.forcectl.joint_references_floats, or None."},
+    METHOD(configure_irb2000,
+           "configure_irb2000(constants, hypot): the constants of robotics.irb2000, math.hypot."),
+    METHOD(configure_irb6, "configure_irb6(constants): the constants of robotics.irb6."),
+    METHOD(irb6_rows, "irb6_rows(q, xi, check): robotics.irb6.fk_rows with "
+                      "xi = FLANGE + tool_length, or None."),
+    METHOD(quat_from_rows, "quat_from_rows(rot): robotics.frames.quat_from_rows, or None."),
+    METHOD(rows_from_quat, "rows_from_quat(q): robotics.frames.rows_from_quat, or None."),
+    METHOD(beam_displacement, "beam_displacement(p6, quat6, p2000, quat2000, base_p, base_yaw, "
+                              "beam_length, grasp): robotics.wrench.beam_displacement_floats, "
+                              "or None."),
+    METHOD(first_order_step, "first_order_step(q, q_ref, qd_ref, T, factors): "
+                             "robotics.plant.first_order_step_floats, or None."),
+    METHOD(saturate, "saturate(q, qd, lower, upper): robotics.plant.saturate_floats, or None."),
+    METHOD(rows_at, "rows_at(q1, ..., q6, offset): robotics.irb2000._rows_at, or None."),
+    METHOD(joint_rates, "joint_rates(q1, ..., q6, vx, vy, vz, ox, oy, oz): "
+                        "robotics.irb2000.joint_rates, or None."),
+    METHOD(nearest, "nearest(pose, near, lower, upper): robotics.irb2000._nearest, or None."),
+    METHOD(joint_references, "joint_references(qd_nom, q, x_mod, x_mod_rate, nominal_rows, "
+                             "singular_tol, lower, upper): "
+                             "robotics.forcectl.joint_references_floats, or None."),
     {NULL, NULL, 0, NULL},
 };
 

@@ -1036,7 +1036,7 @@ def joint_references_floats(q_nom, qd_nom, q, x_mod, x_mod_rate,
     compiled = irb2000._C  # the chain below in C, with the same bits (robotics.compiled)
     if compiled is not None:
         lower, upper = irb2000._DEFAULT_LIMIT_LISTS
-        done = compiled.joint_references(q_nom, qd_nom, q, x_mod, x_mod_rate, nominal_rows,
+        done = compiled.joint_references(qd_nom, q, x_mod, x_mod_rate, nominal_rows,
                                          singular_tol, lower, upper)
         if done is not None:
             return done

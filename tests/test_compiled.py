@@ -164,7 +164,7 @@ def test_the_controller_chain_gives_the_python_bits():
         else:
             assert_same(ref[0], got[0], q_nom)
             assert_same(ref[1], got[1], q_nom)
-        declined += C.joint_references(q_nom, qd, q, x_mod, rate, k.fk_rows(q_nom),
+        declined += C.joint_references(qd, q, x_mod, rate, k.fk_rows(q_nom),
                                        forcectl.SINGULAR_TOL, lower, upper) is None
     assert 0 < declined < 200, declined  # a fifth of the configurations are wrist-singular
 
